@@ -1,0 +1,137 @@
+"""Statics of a shallow (parabolic) suspended cable: MODEL.md §2-4.
+
+All functions are plain closed forms or small cubic root solves, vectorised
+over arrays where the lumping needs many points.  Sign convention: vertical
+loads and displacements are positive DOWNWARD (z down, MODEL.md §1).
+
+Symbols: span L [m], horizontal tension H [N], distributed weight q [N/m],
+axial stiffness EA [N], point load P [N] at mid-span, tension increment h [N],
+mid-span displacement w [m].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+FIT_POINTS = 81
+"""Equally spaced samples of the exact law used in the least-squares cubic (MODEL.md §3)."""
+
+
+def bare_tension(q0: float, span: float, sag: float) -> float:
+    """Horizontal tension from the sag, H_0 = q_0 L^2 / (8 f_0) [N]."""
+    return q0 * span**2 / (8.0 * sag)
+
+
+def sag(q: float, span: float, tension: float) -> float:
+    """Mid-span sag f = q L^2 / (8 H) [m]."""
+    return q * span**2 / (8.0 * tension)
+
+
+def iced_tension(h0: float, q0: float, q1: float, span: float, ea: float) -> float:
+    """Tension after the load changes from q0 to q1 (state-change cubic, MODEL.md §2).
+
+    Solves ``(H1 - H0) L/EA = (L^3/24)(q1^2/H1^2 - q0^2/H0^2)`` for H1 > 0; multiplied
+    by H1^2 it is the cubic ``H1^3 + b H1^2 - c = 0`` with c > 0, which has exactly
+    one positive root.
+
+    Returns
+    -------
+    float
+        H_1 [N].
+    """
+    b = ea * span**2 * q0**2 / (24.0 * h0**2) - h0
+    c = ea * span**2 * q1**2 / 24.0
+    roots = np.roots([1.0, b, 0.0, -c])
+    real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real
+    return float(real[real > 0].max())
+
+
+def _tension_increment_cubic(p, q, span, tension, ea):
+    """Coefficients in s = H + h of the point-load compatibility cubic (MODEL.md §3).
+
+    ``h L/EA = (q^2 L^3/12 + q P L^2/4 + P^2 L/4) / (2 s^2) - q^2 L^3/(24 H^2)``
+    times ``2 s^2 EA/L``: ``2 s^3 - 2H s^2 + (EA q^2 L^2/(12 H^2)) s^2 - EA K = 0``.
+    """
+    k = (q**2 * span**3 / 12.0 + q * p * span**2 / 4.0 + p**2 * span / 4.0) / span
+    return 2.0, -2.0 * tension + ea * q**2 * span**2 / (12.0 * tension**2), 0.0, -ea * k
+
+
+def tension_increment(p: float, q: float, span: float, tension: float, ea: float) -> float:
+    """Tension increment h from a mid-span point load P (largest real root, h > -H) [N]."""
+    roots = np.roots(_tension_increment_cubic(p, q, span, tension, ea))
+    real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real
+    return float(real.max() - tension)
+
+
+def point_load_displacement(p: float, q: float, span: float, tension: float, ea: float) -> float:
+    """Mid-span displacement under a point load, w = L(2PH - qLh)/(8H(H+h)) [m]."""
+    h = tension_increment(p, q, span, tension, ea)
+    return span * (2.0 * p * tension - q * span * h) / (8.0 * tension * (tension + h))
+
+
+def point_load_from_displacement(w, q: float, span: float, tension: float, ea: float):
+    """Exact inverse P_z(w) of :func:`point_load_displacement` [N].
+
+    Eliminating P with ``P = 4 w s/L + q L (s - H)/(2H)`` (the displacement
+    relation solved for P, s = H + h) turns the compatibility equation into a
+    cubic in s, solved per point; the root continuous with s = H at w = 0 is
+    the largest real one.
+
+    Parameters
+    ----------
+    w : float or array
+        Mid-span displacement, down positive [m].
+
+    Returns
+    -------
+    numpy.ndarray or float
+        P [N], down positive, same shape as ``w``.
+    """
+    w_arr = np.atleast_1d(np.asarray(w, dtype=float))
+    out = np.empty_like(w_arr)
+    L, H = span, tension
+    for i, wi in enumerate(w_arr):
+        # P(s) = alpha s + beta, with alpha = 4w/L + qL/(2H), beta = -qL/2.
+        alpha = 4.0 * wi / L + q * L / (2.0 * H)
+        beta = -q * L / 2.0
+        # 2 s^3 - 2H s^2 + g s^2 - EA/L (q^2L^3/12 + q L^2 P/4 + L P^2/4) = 0
+        g = ea * q**2 * L**2 / (12.0 * H**2)
+        e = ea / L
+        c3 = 2.0
+        c2 = -2.0 * H + g - e * (L / 4.0) * alpha**2
+        c1 = -e * (q * L**2 / 4.0 * alpha + L / 2.0 * alpha * beta)
+        c0 = -e * (q**2 * L**3 / 12.0 + q * L**2 / 4.0 * beta + L / 4.0 * beta**2)
+        roots = np.roots([c3, c2, c1, c0])
+        real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real
+        s = real.max()
+        out[i] = alpha * s + beta
+    return out if np.ndim(w) else float(out[0])
+
+
+def small_load_stiffness(q: float, span: float, tension: float, ea: float) -> float:
+    """Closed-form k_z0 = (4H/L)(1 + lambda^2/12)/(1 + lambda^2/48) [N/m] (MODEL.md §3).
+
+    lambda^2 = (qL/H)^2 EA/H is Irvine's cable parameter.
+    """
+    lam2 = (q * span / tension) ** 2 * ea / tension
+    return 4.0 * tension / span * (1.0 + lam2 / 12.0) / (1.0 + lam2 / 48.0)
+
+
+def transverse_stiffness(span: float, tension: float) -> float:
+    """Linearised transverse spring c_x = 4H/L [N/m] (MODEL.md §4 [choice])."""
+    return 4.0 * tension / span
+
+
+def fit_cubic(q: float, span: float, tension: float, ea: float, half_range: float) -> np.ndarray:
+    """Least-squares P_z(w) ~ a1 w + a2 w^2 + a3 w^3 on [-R, R] (MODEL.md §3).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        (a1 [N/m], a2 [N/m^2], a3 [N/m^3]).
+    """
+    w = np.linspace(-half_range, half_range, FIT_POINTS)
+    p = point_load_from_displacement(w, q, span, tension, ea)
+    basis = np.column_stack([w, w**2, w**3])
+    coeffs, *_ = np.linalg.lstsq(basis, p, rcond=None)
+    return coeffs

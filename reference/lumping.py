@@ -1,0 +1,296 @@
+"""Lumping a scene into the small system both formulations consume (MODEL.md §1-7).
+
+:class:`LumpedSystem` holds numbers only (masses, spring and damping constants,
+member list, initial state); it holds no equations of motion.  Each
+formulation assembles its own forces from it, so that agreement between them
+proves something.
+
+Conventions, written once here:
+
+* subconductors are 0-based in arrays (MODEL.md counts from 1);
+* the generalised coordinates are ordered ``q = (x_1..x_n, z_1..z_n)`` as in the
+  paper's eq. (14): all transverse, then all vertical;
+* z is positive DOWNWARD; x_i, z_i are measured from each cable's own static
+  equilibrium, so the physical position of mass i is
+  ``(X_i + x_i, Z_i + z_shift_i + z_i)`` with ``z_shift = -Delta f`` for the bare
+  cable (its equilibrium is Delta f higher) and 0 for the iced ones.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from reference import cable
+from reference.scene import Scene
+
+
+@dataclass(frozen=True)
+class CableState:
+    """Statics of one cable type (bare or iced) of the scene.
+
+    Attributes
+    ----------
+    mass_per_length : float
+        mu~ [kg/m], conductor plus ice.
+    weight_per_length : float
+        q = mu~ g [N/m].
+    tension : float
+        Horizontal tension H [N].
+    sag : float
+        Mid-span sag f [m].
+    ice_area : float
+        A_ice [m^2].
+    """
+
+    mass_per_length: float
+    weight_per_length: float
+    tension: float
+    sag: float
+    ice_area: float
+
+
+@dataclass(frozen=True)
+class ExactCableTable:
+    """Piecewise-cubic table of the exact inverse P_z(w) of one cable (``cable_law = "exact"``).
+
+    Hermite interpolation of exact values and slopes on ``knots``; outside the
+    table the end cubic is extended.
+
+    Attributes
+    ----------
+    knots : numpy.ndarray, shape (k,)
+        Displacements w [m], increasing.
+    coefficients : numpy.ndarray, shape (k-1, 4)
+        Per interval, ``P = c0 + c1 u + c2 u^2 + c3 u^3`` with ``u = w - knots[j]`` [N, N/m, ...].
+    """
+
+    knots: np.ndarray
+    coefficients: np.ndarray
+
+
+@dataclass(frozen=True)
+class LumpedSystem:
+    """The 2n-DOF lumped model of one scene, shared by both formulations.
+
+    All arrays are per subconductor (shape (n,)) unless stated.
+
+    Attributes
+    ----------
+    scene : Scene
+        The inputs it was built from.
+    n : int
+        Number of subconductors.
+    nominal_x, nominal_z : numpy.ndarray
+        Nominal positions X_i, Z_i of the all-iced bundle [m] (z down).
+    z_shift : numpy.ndarray
+        Offset of each cable's own equilibrium from Z_i [m] (-Delta f for the bare one).
+    shed_index : int
+        0-based index of the bare (shedding) cable.
+    mass : numpy.ndarray
+        m_i [kg] including the spacer share.
+    weight : numpy.ndarray
+        m_i g [N], the preload a formulation that keeps gravity puts in the cable spring.
+    gravity : float
+        g [m/s^2].
+    transverse_stiffness : numpy.ndarray
+        c_x [N/m].
+    cable_poly : numpy.ndarray, shape (n, 3)
+        (a1, a2, a3) of P_z(w) = a1 w + a2 w^2 + a3 w^3 [N/m, N/m^2, N/m^3].
+    cable_law : str
+        "polynomial" or "exact".
+    cable_tables : tuple of ExactCableTable or None
+        Per subconductor, the exact law (``cable_law == "exact"`` only).
+    structural_damping : numpy.ndarray
+        d_1 [N s/m].
+    aero_damping : numpy.ndarray
+        d_2 [kg/m] (force -d_2 v|v|).
+    members : numpy.ndarray, shape (m, 2), int
+        0-based subconductor pairs (i, j) with i < j.
+    rest_length : numpy.ndarray, shape (m,)
+        l_ij [m].
+    spacer_stiffness : float
+        c_s = E_s A_s / l_s [N/m], slope of the linear branch.
+    spacer_cubic : float
+        c_s3 [N/m^3].
+    spacer_offset : float
+        c_s0 [N] (negative).
+    critical_elongation : float
+        Delta l_0 [m].
+    spacer_damping : float
+        d_s [N s/m].
+    q0, v0 : numpy.ndarray, shape (2n,)
+        Initial coordinates [m] and velocities [m/s], order (x..., z...).
+    iced, bare : CableState
+        Statics of the two cable types.
+    sag_difference : float
+        Delta f = f_iced - f_bare [m].
+    fit_half_range : float
+        R used in the cubic fit [m].
+    small_load_stiffness : numpy.ndarray
+        Closed-form k_z0 per subconductor [N/m].
+    """
+
+    scene: Scene
+    n: int
+    nominal_x: np.ndarray
+    nominal_z: np.ndarray
+    z_shift: np.ndarray
+    shed_index: int
+    mass: np.ndarray
+    weight: np.ndarray
+    gravity: float
+    transverse_stiffness: np.ndarray
+    cable_poly: np.ndarray
+    cable_law: str
+    cable_tables: tuple | None
+    structural_damping: np.ndarray
+    aero_damping: np.ndarray
+    members: np.ndarray
+    rest_length: np.ndarray
+    spacer_stiffness: float
+    spacer_cubic: float
+    spacer_offset: float
+    critical_elongation: float
+    spacer_damping: float
+    q0: np.ndarray
+    v0: np.ndarray
+    iced: CableState
+    bare: CableState
+    sag_difference: float
+    fit_half_range: float
+    small_load_stiffness: np.ndarray
+
+    @property
+    def n_dof(self) -> int:
+        """2n."""
+        return 2 * self.n
+
+    def positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Physical positions (x, z) [m] of every mass for coordinates q, shape (..., 2n)."""
+        q = np.asarray(q)
+        return (self.nominal_x + q[..., : self.n],
+                self.nominal_z + self.z_shift + q[..., self.n:])
+
+
+def nominal_geometry(bundle: str, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nominal (X, Z) of the subconductors, z down (MODEL.md §1 table) [m]."""
+    s = spacing
+    table = {
+        "twin": [(0.0, 0.0), (s, 0.0)],
+        "triple": [(0.0, 0.0), (-s / 2, math.sqrt(3) * s / 2), (s / 2, math.sqrt(3) * s / 2)],
+        "quad": [(0.0, 0.0), (0.0, s), (s, 0.0), (s, s)],
+    }[bundle]
+    xz = np.array(table)
+    return xz[:, 0].copy(), xz[:, 1].copy()
+
+
+def _cable_state(scene: Scene, thickness: float) -> CableState:
+    d = scene["conductor.diameter"]
+    mu = scene["conductor.mass_per_length"]
+    g = scene["environment.gravity"]
+    span = scene["span.length"]
+    ea = scene["conductor.youngs_modulus"] * scene["conductor.area"]
+    q0 = mu * g
+    h0 = cable.bare_tension(q0, span, scene["span.bare_sag"])
+    ice_area = math.pi * ((d + 2 * thickness) ** 2 - d**2) / 4.0
+    mu1 = mu + scene["ice.density"] * ice_area
+    q1 = mu1 * g
+    tension = h0 if thickness == 0.0 else cable.iced_tension(h0, q0, q1, span, ea)
+    return CableState(mu1, q1, tension, cable.sag(q1, span, tension), ice_area)
+
+
+def _exact_table(q, span, tension, ea, half_range) -> ExactCableTable:
+    """Hermite table of the exact P_z(w) on [-2R, 2R]; slopes by implicit differentiation."""
+    knots = np.linspace(-2.0 * half_range, 2.0 * half_range, 401)
+    p = cable.point_load_from_displacement(knots, q, span, tension, ea)
+    # dP/dw from a centred difference of the exact inverse, step small against the knot spacing.
+    eps = 1e-6 * half_range
+    dp = (cable.point_load_from_displacement(knots + eps, q, span, tension, ea)
+          - cable.point_load_from_displacement(knots - eps, q, span, tension, ea)) / (2 * eps)
+    dw = np.diff(knots)
+    p0, p1, m0, m1 = p[:-1], p[1:], dp[:-1], dp[1:]
+    c2 = (3 * (p1 - p0) / dw - 2 * m0 - m1) / dw
+    c3 = (m0 + m1 - 2 * (p1 - p0) / dw) / dw**2
+    return ExactCableTable(knots, np.column_stack([p0, m0, c2, c3]))
+
+
+def lump(scene: Scene) -> LumpedSystem:
+    """Build the lumped system of a scene (MODEL.md §2-7).
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    LumpedSystem
+    """
+    n = scene.n
+    g = scene["environment.gravity"]
+    span = scene["span.length"]
+    ea = scene["conductor.youngs_modulus"] * scene["conductor.area"]
+    d = scene["conductor.diameter"]
+    b = scene["ice.thickness"]
+    shed = scene["ice.shedding_subconductor"] - 1
+
+    iced = _cable_state(scene, b)
+    bare = _cable_state(scene, 0.0)
+    delta_f = iced.sag - bare.sag
+    r = scene["model.fit_half_range"]
+    half_range = max(1.0, 2.0 * delta_f) if r == "auto" else r
+
+    is_bare = np.arange(n) == shed
+    state = [bare if k else iced for k in is_bare]
+
+    # Spacer: every pair joined, rest length = nominal distance.
+    ls = scene["spacer.length"]
+    nominal_x, nominal_z = nominal_geometry(scene.bundle, ls)
+    members = np.array(list(itertools.combinations(range(n), 2)), dtype=int)
+    rest = np.hypot(nominal_x[members[:, 1]] - nominal_x[members[:, 0]],
+                    nominal_z[members[:, 1]] - nominal_z[members[:, 0]])
+    a_s, e_s, rho_s = scene["spacer.area"], scene["spacer.youngs_modulus"], scene["spacer.density"]
+    dl0 = scene["spacer.critical_elongation"]
+    spacer_mass = rho_s * a_s * rest.sum()
+    modulus = e_s / 3.0 if scene["model.spacer_damping_modulus"] == "secant" else e_s
+
+    frac = scene["model.modal_mass_fraction"]
+    mass = np.array([frac * s.mass_per_length * span for s in state]) + spacer_mass / n
+
+    e_ice, rho_ice = scene["ice.youngs_modulus"], scene["ice.density"]
+    mu = scene["conductor.mass_per_length"]
+    xi_c = scene["conductor.damping_ratio"]
+    d1 = np.array([2 * xi_c * math.sqrt(ea * mu + e_ice * rho_ice * s.ice_area**2) for s in state])
+    dia = np.where(is_bare, d, d + 2 * b)
+    d2 = 0.5 * scene["conductor.drag_coefficient"] * scene["environment.air_density"] * dia * span
+
+    fits = {id(s): cable.fit_cubic(s.weight_per_length, span, s.tension, ea, half_range)
+            for s in (iced, bare)}
+    law = scene["model.cable_law"]
+    tables = None
+    if law == "exact":
+        made = {id(s): _exact_table(s.weight_per_length, span, s.tension, ea, half_range)
+                for s in (iced, bare)}
+        tables = tuple(made[id(s)] for s in state)
+
+    z_shift = np.where(is_bare, -delta_f, 0.0)
+    q0 = np.zeros(2 * n)
+    q0[n + shed] = delta_f  # the bare cable starts Delta f below its own equilibrium
+
+    return LumpedSystem(
+        scene=scene, n=n, nominal_x=nominal_x, nominal_z=nominal_z, z_shift=z_shift,
+        shed_index=int(shed), mass=mass, weight=mass * g, gravity=g,
+        transverse_stiffness=np.array([cable.transverse_stiffness(span, s.tension) for s in state]),
+        cable_poly=np.array([fits[id(s)] for s in state]), cable_law=law, cable_tables=tables,
+        structural_damping=d1, aero_damping=d2, members=members, rest_length=rest,
+        spacer_stiffness=e_s * a_s / ls, spacer_cubic=e_s * a_s / (3 * ls * dl0**2),
+        spacer_offset=-2 * e_s * a_s * dl0 / (3 * ls), critical_elongation=dl0,
+        spacer_damping=2 * scene["spacer.damping_ratio"] * a_s * math.sqrt(modulus * rho_s),
+        q0=q0, v0=np.zeros(2 * n), iced=iced, bare=bare, sag_difference=delta_f,
+        fit_half_range=half_range,
+        small_load_stiffness=np.array([cable.small_load_stiffness(s.weight_per_length, span,
+                                                                  s.tension, ea) for s in state]),
+    )
