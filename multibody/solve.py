@@ -1,0 +1,283 @@
+"""Time integration of the Exudyn spacer model with any of Exudyn's dynamic solvers.
+
+:func:`solve` builds the model (:mod:`multibody.build`), runs ``mbs.SolveDynamic`` silently
+and turns the stored sensor data into a :class:`reference.result.Trajectory` in the project
+convention (``q = (x..., z...)``, z down, measured from each cable's own equilibrium).
+Member forces are the spacer connectors' ``ForceLocal`` sensor outputs, never recomputed.
+
+Methods (:data:`METHODS`) keep Exudyn's spellings.  Fixed-step methods take ``step``; the two
+adaptive ones (DOPRI5, ODE23) take ``rtol``/``atol``.  The default, DOPRI5 at
+rtol = atol = 1e-10 with a 0.1 s maximum step, is reference grade.  Because sensors sample at
+step ends only and the impact force peak comes 15-55 ms after release, adaptive runs start
+with a short fine phase (the first 0.2 s at a maximum step of 5e-5 s) and then continue from
+where it ended (``updateInitialValues=True``, ``startTime`` set, sensor data appended); the
+phase boundary, recorded twice, is kept once.
+
+Failure is data, not an exception: a non-finite or runaway state (explicit solvers do not
+notice) gives :attr:`Status.DIVERGED`, an ``exu.SolverError`` (implicit Newton failure, step
+size below the minimum) gives :attr:`Status.SOLVER_STOPPED` with Exudyn's reason and the
+histories up to the stop, and the wall-clock limit (``exu.special.solver.timeout``) gives
+:attr:`Status.TIMEOUT`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from typing import Any, Mapping
+
+import numpy as np
+import exudyn as exu
+from exudyn.solver import SolverSuccess
+
+from reference.lumping import LumpedSystem
+from reference.result import Status, Trajectory, check_plausible
+
+from multibody.build import Model, build, from_exudyn
+
+METHODS: dict[str, str] = {
+    "GeneralizedAlpha": "fixed",
+    "TrapezoidalIndex2": "fixed",
+    "ExplicitEuler": "fixed",
+    "ExplicitMidpoint": "fixed",
+    "RK33": "fixed",
+    "RK44": "fixed",
+    "RK67": "fixed",
+    "ODE23": "adaptive",
+    "DOPRI5": "adaptive",
+    "VelocityVerlet": "fixed",
+}
+"""Exudyn dynamic solvers that run on this model -> ``"fixed"`` or ``"adaptive"`` step.
+(Exudyn's DVERK6 is not implemented in 1.13.6.)"""
+
+IMPLICIT = frozenset({"GeneralizedAlpha", "TrapezoidalIndex2"})
+"""Methods that use Newton iterations (and can raise ``exu.SolverError``)."""
+
+DEFAULT_STEP = 1e-4
+"""Step of fixed-step methods [s] when none is given."""
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = 1e-10
+MAX_STEP = 0.1
+"""Maximum step of adaptive methods after the fine phase [s]."""
+FINE_PHASE_END = 0.2
+"""End of the fine first phase of adaptive runs [s]: covers the impact peak (15-55 ms)."""
+FINE_MAX_STEP = 5e-5
+"""Maximum step in the fine phase [s]."""
+
+
+class MethodError(ValueError):
+    """Unknown method name or invalid integrator option."""
+
+
+def _check_method(method: str) -> str:
+    if method not in METHODS:
+        raise MethodError(f"method = {method!r}: unknown multibody method; valid: "
+                          f"{', '.join(METHODS)}")
+    return METHODS[method]
+
+
+def _positive(name: str, value: float | None, default: float) -> float:
+    if value is None:
+        return default
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise MethodError(f"{name} = {value!r}: must be a finite number > 0")
+    return value
+
+
+def _phases(kind: str, t_end: float, step: float, fine_end: float) -> list[tuple[float, float, float]]:
+    """``(start, end, step)`` per SolveDynamic call; ``step`` is the maximum step if adaptive."""
+    if kind == "fixed":
+        return [(0.0, t_end, step)]
+    if t_end <= fine_end:
+        return [(0.0, t_end, FINE_MAX_STEP)]
+    return [(0.0, fine_end, FINE_MAX_STEP), (fine_end, t_end, MAX_STEP)]
+
+
+def _apply_options(ti, options: Mapping[str, Any]) -> None:
+    # Dotted paths below timeIntegration, e.g. "generalizedAlpha.spectralRadius": 0.6.
+    for key, value in options.items():
+        *path, leaf = key.split(".")
+        target = ti
+        try:
+            for part in path:
+                target = getattr(target, part)
+            getattr(target, leaf)
+            setattr(target, leaf, value)
+        except (AttributeError, TypeError) as exc:
+            raise MethodError(f"options[{key!r}] = {value!r}: not a settable "
+                              f"timeIntegration setting ({exc})") from None
+
+
+def _settings(method: str, kind: str, rtol: float, atol: float,
+              options: Mapping[str, Any]) -> exu.SimulationSettings:
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False          # otherwise solution/coordinatesSolution.txt in CWD
+    ss.solution.sensors.writePeriod = 0.0   # every step: the impact peak lasts milliseconds
+    ss.show.globalTimers = False
+    ti = ss.timeIntegration
+    ti.verboseMode = 0
+    ti.solverType = getattr(exu.DynamicSolverType, method)
+    if kind == "adaptive":
+        ti.automaticStepSize = True
+        ti.relativeTolerance = rtol
+        ti.absoluteTolerance = atol
+    _apply_options(ti, options)
+    return ss
+
+
+def _solver_stats(solver) -> dict[str, int]:
+    it = solver.it
+    return {"steps": int(it.currentStepIndex),
+            "rejected_steps": int(it.rejectedAutomaticStepSizeSteps),
+            "newton_iterations": int(it.newtonStepsCount),
+            "jacobians": int(it.newtonJacobiCount)}
+
+
+def _run(model: Model, ss, phases, timeout: float | None):
+    """Run the phases; return (status or None, message, stats, wall time)."""
+    mbs, ti = model.mbs, ss.timeIntegration
+    stats = {"steps": 0, "rejected_steps": 0, "newton_iterations": 0, "jacobians": 0}
+    status, message = None, ""
+    print_old = exu.config.printToConsole
+    exu.config.printToConsole = False
+    start = time.perf_counter()
+    try:
+        for k, (t0, t1, h) in enumerate(phases):
+            if timeout is not None:
+                left = timeout - (time.perf_counter() - start)
+                if left <= 0.0:
+                    status, message = Status.TIMEOUT, f"wall-clock limit {timeout:g} s reached at t = {t0:g} s"
+                    break
+                exu.special.solver.timeout = left
+            ti.startTime, ti.endTime = t0, t1
+            ti.numberOfSteps = max(1, int(round((t1 - t0) / h)))
+            ss.solution.sensors.append = k > 0
+            try:
+                mbs.SolveDynamic(ss, updateInitialValues=k + 1 < len(phases))
+            except exu.SolverError:
+                solver = mbs.sys["dynamicSolver"]
+                _, reason = SolverSuccess(solver)
+                status = Status.SOLVER_STOPPED
+                message = (f"Exudyn stopped at t = {solver.it.currentTime:.6g} s: "
+                           f"{reason.strip() or 'SolveDynamic terminated'}")
+            solver = mbs.sys["dynamicSolver"]
+            for key, value in _solver_stats(solver).items():
+                stats[key] += value
+            if status is not None:
+                break
+            if solver.output.simulationTimeout:
+                status = Status.TIMEOUT
+                message = (f"wall-clock limit {timeout:g} s reached at "
+                           f"t = {solver.it.currentTime:.6g} s")
+                break
+    finally:
+        wall = time.perf_counter() - start
+        exu.special.solver.timeout = -1.0   # global: never leak into the next run
+        exu.config.printToConsole = print_old
+    return status, message, stats, wall
+
+
+def _histories(model: Model):
+    """Sensor data -> (times, coordinates, velocities, member forces), boundary duplicates removed."""
+    mbs, system = model.mbs, model.system
+    disp = [np.asarray(mbs.GetSensorStoredData(s)) for s in model.displacement_sensors]
+    vel = [np.asarray(mbs.GetSensorStoredData(s)) for s in model.velocity_sensors]
+    force = [np.asarray(mbs.GetSensorStoredData(s)) for s in model.force_sensors]
+    rows = min(len(a) for a in disp + vel + force)
+    times = disp[0][:rows, 0] if rows else np.zeros(0)
+    # A continued solve records its start time again: keep strictly increasing times only.
+    keep = np.concatenate([[True], np.diff(times) > 0.0]) if rows else np.zeros(0, bool)
+    xy = np.stack([a[:rows, 1:3] for a in disp], axis=1)       # (n_t, n, 2), Exudyn frame
+    vxy = np.stack([a[:rows, 1:3] for a in vel], axis=1)
+    forces = np.column_stack([a[:rows, 1] for a in force]) if force else np.zeros((rows, 0))
+    return (times[keep], from_exudyn(system, xy)[keep], from_exudyn(system, vxy)[keep],
+            forces[keep])
+
+
+def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
+          step: float | None = None, rtol: float | None = None, atol: float | None = None,
+          t_end: float = 60.0, timeout: float | None = None,
+          options: Mapping[str, Any] | None = None) -> Trajectory:
+    """Integrate the Exudyn model of a lumped system from its release state.
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    method : str
+        One of :data:`METHODS`.
+    uf : {"symbolic", "python"}
+        User-function mode of :func:`multibody.build.build`.
+    step : float, optional
+        Step of a fixed-step method [s] (default :data:`DEFAULT_STEP`); ignored (with a
+        warning) by adaptive methods.
+    rtol, atol : float, optional
+        Tolerances of an adaptive method (default 1e-10 each); ignored (with a warning) by
+        fixed-step methods.
+    t_end : float
+        End time [s].
+    timeout : float, optional
+        Wall-clock limit of the integration [s]; hitting it gives ``Status.TIMEOUT``.
+    options : mapping, optional
+        Extra Exudyn settings below ``timeIntegration`` by dotted path, e.g.
+        ``{"generalizedAlpha.spectralRadius": 0.6}``; recorded in ``settings``.
+
+    Returns
+    -------
+    Trajectory
+        ``engine="multibody"``; on failure the histories up to where it stopped.
+
+    Raises
+    ------
+    MethodError
+        Unknown method or invalid option (a solver failure is a status, not an exception).
+    """
+    kind = _check_method(method)
+    t_end = _positive("t_end", t_end, 60.0)
+    if timeout is not None:
+        timeout = _positive("timeout", timeout, 0.0)
+    options = dict(options or {})
+    if kind == "fixed":
+        if rtol is not None or atol is not None:
+            warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
+        h = _positive("step", step, DEFAULT_STEP)
+        settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h}
+        rtol_v = atol_v = float("nan")
+    else:
+        if step is not None:
+            warnings.warn(f"{method} is adaptive: step is ignored (use rtol/atol)", stacklevel=2)
+        rtol_v = _positive("rtol", rtol, DEFAULT_RTOL)
+        atol_v = _positive("atol", atol, DEFAULT_ATOL)
+        h = MAX_STEP
+        settings = {"uf": uf, "t_end": t_end, "rtol": rtol_v, "atol": atol_v,
+                    "max_step": MAX_STEP, "fine_phase_end": FINE_PHASE_END,
+                    "fine_max_step": FINE_MAX_STEP}
+    if options:
+        settings["options"] = options
+    if timeout is not None:
+        settings["timeout"] = timeout
+
+    started = time.perf_counter()
+    model = build(system, uf=uf)
+    build_s = time.perf_counter() - started
+    ss = _settings(method, kind, rtol_v, atol_v, options)
+    status, message, stats, wall = _run(model, ss, _phases(kind, t_end, h, FINE_PHASE_END), timeout)
+    times, coords, vels, forces = _histories(model)
+    stats["build_s"] = build_s
+    stats["samples"] = int(len(times))
+
+    blown = check_plausible(coords)
+    if blown is None and not np.all(np.isfinite(forces)):
+        blown = "non-finite member force"
+    if blown is not None and status is not Status.SOLVER_STOPPED:
+        status, message = Status.DIVERGED, blown
+    if status is None:
+        if len(times) == 0 or times[-1] < t_end * (1.0 - 1e-9):
+            status = Status.SOLVER_STOPPED
+            message = f"stopped at t = {times[-1] if len(times) else 0.0:g} s without an error"
+        else:
+            status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
+    return Trajectory(engine="multibody", method=method, settings=settings, times=times,
+                      coordinates=coords, velocities=vels, member_forces=forces, status=status,
+                      message=message, stats=stats, wall_time_s=wall)
