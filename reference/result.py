@@ -9,6 +9,10 @@ from typing import Any
 import numpy as np
 
 
+class MethodError(ValueError):
+    """An unknown integrator name, or a setting it cannot take (names the valid choices)."""
+
+
 class Status(enum.Enum):
     """How a run ended.  Only SUCCESS carries trustworthy histories."""
 

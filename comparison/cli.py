@@ -1,0 +1,49 @@
+"""Command line: ``spacer-xcheck <command> ...`` (also ``python -m comparison``).
+
+Exit codes: 0 success, 1 the engines disagree (compare/reproduce), 2 bad input
+(one line on stderr naming the input, the value and the rule), 3 solver failure.
+No numerics live here: each command module parses, calls the library, prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from comparison.commands import COMMANDS
+from comparison.errors import EXIT_BAD_INPUT, BAD_INPUT_ERRORS
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # noqa: D401 - argparse hook
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser with every command registered."""
+    parser = _Parser(prog="spacer-xcheck", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for module in COMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (also used by the console script)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except BAD_INPUT_ERRORS as exc:
+        sys.stderr.write(f"spacer-xcheck {args.command}: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("spacer-xcheck: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

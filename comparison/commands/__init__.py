@@ -1,0 +1,5 @@
+"""The CLI's commands, one module each with ``register(subparsers)``."""
+
+from comparison.commands import explain, simulate
+
+COMMANDS = (simulate, explain)

@@ -1,0 +1,82 @@
+"""Arguments shared by several commands: the scene and the engine/method."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from comparison.engines import DEFAULT_METHODS, ENGINES, MethodSpec, check_spec
+from comparison.errors import ArgumentError
+from reference.scene import BUNDLES, Scene, from_toml, parse_value, preset
+
+
+def add_scene_arguments(parser: argparse.ArgumentParser, *, ice_required: bool = False) -> None:
+    """--bundle, --ice-mm, --scenario, --set KEY=VALUE."""
+    g = parser.add_argument_group("scene")
+    g.add_argument("--bundle", choices=tuple(BUNDLES), help="bundle preset (MODEL.md §9)")
+    g.add_argument("--ice-mm", type=float, metavar="B", help="radial ice thickness [mm]")
+    g.add_argument("--scenario", metavar="FILE.toml", help="scenario file; flags override it")
+    g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key, e.g. --set spacer.damping_ratio=0.1 (repeatable)")
+
+
+def scene_from_args(args: argparse.Namespace) -> Scene:
+    """Scenario file (or bundle preset), then --bundle, --ice-mm and --set, validated."""
+    if args.scenario:
+        scene = from_toml(args.scenario)
+        if args.bundle and args.bundle != scene.bundle:
+            scene = scene.with_(bundle=args.bundle)
+    elif args.bundle:
+        scene = preset(args.bundle)
+    else:
+        raise ArgumentError("--bundle: missing; give --bundle {twin,triple,quad} or --scenario FILE")
+    changes = {}
+    if args.ice_mm is not None:
+        if not math.isfinite(args.ice_mm):
+            raise ArgumentError(f"--ice-mm = {args.ice_mm!r}: must be a finite number [mm]")
+        changes["ice.thickness"] = args.ice_mm / 1000.0
+    for item in args.set:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise ArgumentError(f"--set {item!r}: must be KEY=VALUE, e.g. ice.density=917")
+        changes[key.strip()] = parse_value(key.strip(), text)
+    return scene.with_(changes)
+
+
+def add_method_arguments(parser: argparse.ArgumentParser) -> None:
+    """--engine, --method, tolerances/step, --uf, --jac, --t-end, --timeout."""
+    g = parser.add_argument_group("integration")
+    g.add_argument("--engine", choices=ENGINES, default="reference")
+    g.add_argument("--method", help="integrator (default: reference LSODA, multibody DOPRI5)")
+    g.add_argument("--rtol", type=float, help="relative tolerance (adaptive methods)")
+    g.add_argument("--atol", type=float, help="absolute tolerance [m, m/s]")
+    g.add_argument("--step", type=float, help="fixed step size [s] (fixed-step methods)")
+    g.add_argument("--uf", choices=("symbolic", "python"), help="multibody user functions")
+    g.add_argument("--jac", choices=("analytic", "fd"), help="reference implicit Jacobian")
+    g.add_argument("--t-end", type=float, default=60.0, help="end time [s] (default 60)")
+    g.add_argument("--timeout", type=float, help="wall-clock limit per run [s]")
+
+
+def spec_from_args(args: argparse.Namespace) -> MethodSpec:
+    """The engine, method and only the settings the user gave, checked before any solve."""
+    engine = args.engine
+    settings = {"t_end": args.t_end}
+    for name in ("rtol", "atol", "timeout"):
+        value = getattr(args, name)
+        if value is not None:
+            settings[name] = value
+    per_engine = {"reference": ("jac",), "multibody": ("step", "uf")}
+    for name in ("jac", "step", "uf"):
+        value = getattr(args, name)
+        if value is None:
+            continue
+        if name not in per_engine[engine]:
+            raise ArgumentError(f"--{name} = {value!r}: not an option of the {engine} engine")
+        settings[name] = value
+    for name in ("rtol", "atol", "step", "t_end", "timeout"):
+        value = settings.get(name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    spec = MethodSpec(engine, args.method or DEFAULT_METHODS[engine], settings)
+    check_spec(spec)
+    return spec

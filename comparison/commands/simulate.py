@@ -1,0 +1,68 @@
+"""``spacer-xcheck simulate``: one scene, one engine, the MODEL.md §8 metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from comparison.commands.common import (add_method_arguments, add_scene_arguments,
+                                        scene_from_args, spec_from_args)
+from comparison.engines import RunOutcome, run
+from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
+from comparison.metrics import METRIC_KEYS
+
+
+def register(sub) -> None:
+    """Add the command to the CLI."""
+    p = sub.add_parser("simulate", help="run one scene and print its metrics",
+                       description=__doc__.splitlines()[0])
+    add_scene_arguments(p)
+    add_method_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=main)
+
+
+def outcome_record(outcome: RunOutcome) -> dict:
+    """The JSON object of a run: metrics, scene keys, engine, method, settings, status."""
+    traj = outcome.trajectory
+    return {
+        **outcome.metrics,
+        **outcome.scene.to_dict(),
+        "engine": outcome.spec.engine,
+        "method": outcome.spec.method,
+        "settings": traj.settings,
+        "status": traj.status.value,
+        "message": traj.message,
+        "static_message": outcome.static_message,
+        "solver_stats": traj.stats,
+        "wall_time_s": outcome.wall_time_s,
+    }
+
+
+def _table(record: dict) -> str:
+    lines = [f"{record['bundle']} bundle, ice {record['ice.thickness'] * 1000:g} mm, "
+             f"{record['engine']}:{record['method']}  ({record['status']}: {record['message']})"]
+    for key in METRIC_KEYS:
+        lines.append(f"  {key:<28} {record[key]:>14.6g}")
+    lines.append(f"  {'wall_time_s':<28} {record['wall_time_s']:>14.3f}")
+    if record["static_message"] != "converged":
+        lines.append(f"  static solve: {record['static_message']}")
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the command; exit 3 if the run or its static solve failed."""
+    scene = scene_from_args(args)
+    spec = spec_from_args(args)
+    outcome = run(scene, spec)
+    record = outcome_record(outcome)
+    if args.json:
+        print(json.dumps(record, allow_nan=True))
+    else:
+        print(_table(record))
+    if not outcome.ok:
+        sys.stderr.write(f"spacer-xcheck simulate: solver failure: {outcome.trajectory.message}; "
+                         f"static: {outcome.static_message}\n")
+        return EXIT_SOLVER_FAILURE
+    return EXIT_OK

@@ -1,0 +1,86 @@
+"""Output quantities of MODEL.md §8, computed the same way for every engine.
+
+The rotation angle theta is the best-fit rigid rotation (2-D Procrustes about the
+centroid) of the current subconductor positions relative to the nominal ones,
+counter-clockwise positive seen with z UP (the model's z points down, so
+y = -z), unwrapped in time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reference.lumping import LumpedSystem
+from reference.result import Trajectory
+
+METRIC_KEYS = (
+    "max_rotation_deg", "time_of_max_rotation_s", "static_rotation_deg",
+    "max_spacer_force_N", "time_of_max_spacer_force_s", "static_max_spacer_force_N",
+    "max_vertical_amplitude_m", "max_transverse_amplitude_m", "sag_difference_m",
+)
+"""Every metric key of MODEL.md §8, in the order tables print them."""
+
+
+def rotation_deg(system: LumpedSystem, coordinates: np.ndarray) -> np.ndarray:
+    """Procrustes rotation angle of the bundle [deg], unwrapped along the first axis.
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    coordinates : numpy.ndarray, shape (2n,) or (n_t, 2n)
+        q = (x..., z...) [m].
+
+    Returns
+    -------
+    numpy.ndarray, shape () or (n_t,)
+    """
+    q = np.atleast_2d(coordinates)
+    px, pz = system.positions(q)
+    # Centred nominal (a) and current (b) shapes in a z-up frame.
+    ax = system.nominal_x - system.nominal_x.mean()
+    ay = -(system.nominal_z - system.nominal_z.mean())
+    bx = px - px.mean(axis=1, keepdims=True)
+    by = -(pz - pz.mean(axis=1, keepdims=True))
+    cross = np.sum(ax * by - ay * bx, axis=1)
+    dot = np.sum(ax * bx + ay * by, axis=1)
+    theta = np.degrees(np.unwrap(np.arctan2(cross, dot)))
+    return theta if np.ndim(coordinates) == 2 else theta[0]
+
+
+def compute_metrics(system: LumpedSystem, trajectory: Trajectory,
+                    static_coordinates: np.ndarray | None,
+                    static_forces: np.ndarray | None) -> dict[str, float]:
+    """All MODEL.md §8 outputs of one run.
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    trajectory : Trajectory
+        The run; its member forces are the engine's own.
+    static_coordinates, static_forces : numpy.ndarray or None
+        Equilibrium from the engine's static solver; None gives NaN statics.
+
+    Returns
+    -------
+    dict
+        Key -> value in the units of the key's suffix.
+    """
+    theta = rotation_deg(system, trajectory.coordinates)
+    k_rot = int(np.argmax(np.abs(theta)))
+    forces = np.abs(trajectory.member_forces)
+    k_force = int(np.argmax(forces.max(axis=1)))
+    n = system.n
+    nan = float("nan")
+    return {
+        "max_rotation_deg": float(abs(theta[k_rot])),
+        "time_of_max_rotation_s": float(trajectory.times[k_rot]),
+        "static_rotation_deg": (float(rotation_deg(system, static_coordinates))
+                                if static_coordinates is not None else nan),
+        "max_spacer_force_N": float(forces[k_force].max()),
+        "time_of_max_spacer_force_s": float(trajectory.times[k_force]),
+        "static_max_spacer_force_N": (float(np.max(np.abs(static_forces)))
+                                      if static_forces is not None else nan),
+        "max_vertical_amplitude_m": float(np.max(np.abs(trajectory.coordinates[:, n:]))),
+        "max_transverse_amplitude_m": float(np.max(np.abs(trajectory.coordinates[:, :n]))),
+        "sag_difference_m": float(system.sag_difference),
+    }

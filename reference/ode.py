@@ -1,0 +1,221 @@
+"""The reference formulation: equations of motion as a first-order ODE (MODEL.md §3-7).
+
+State ``y = (q, v)`` with ``q = (x_1..x_n, z_1..z_n)`` (see :mod:`reference.lumping`).
+Gravity is dropped: the +m g of the equation of motion and the -m g preload of the
+vertical cable spring cancel exactly (MODEL.md §3), so the vertical spring force
+is just ``-P_z(z)``.  (The Exudyn formulation keeps both terms; agreement shows
+the cancellation.)
+
+Everything is written for one state; :func:`member_forces` and
+:func:`spacer_law` also broadcast over a leading time axis for post-processing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reference.lumping import LumpedSystem
+
+
+@dataclass(frozen=True)
+class Equations:
+    """Precomputed arrays for fast right-hand sides of one lumped system.
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    """
+
+    system: LumpedSystem
+
+    def __post_init__(self) -> None:
+        s = self.system
+        n = s.n
+        i, j = s.members[:, 0], s.members[:, 1]
+        incidence = np.zeros((len(i), n))
+        incidence[np.arange(len(i)), i] = 1.0
+        incidence[np.arange(len(i)), j] = -1.0
+        # Member k pushes +F e on i and -F e on j: nodal force = incidence^T (F e).
+        setattr_ = object.__setattr__
+        setattr_(self, "incidence", incidence)
+        setattr_(self, "i", i)
+        setattr_(self, "j", j)
+        setattr_(self, "inv_mass", 1.0 / s.mass)
+        setattr_(self, "x_ref", s.nominal_x)
+        setattr_(self, "z_ref", s.nominal_z + s.z_shift)
+
+
+def spacer_law(system: LumpedSystem, elongation):
+    """Spring force F_s(Delta l) and tangent dF_s/dDelta l of a member (MODEL.md §5).
+
+    Parameters
+    ----------
+    elongation : float or numpy.ndarray
+        Delta l [m].
+
+    Returns
+    -------
+    force : numpy.ndarray
+        [N], tension positive.
+    tangent : numpy.ndarray
+        [N/m].
+    """
+    dl = np.asarray(elongation, dtype=float)
+    inner = np.abs(dl) < system.critical_elongation
+    force = np.where(inner, system.spacer_cubic * dl**3,
+                     np.sign(dl) * system.spacer_offset + system.spacer_stiffness * dl)
+    tangent = np.where(inner, 3.0 * system.spacer_cubic * dl**2, system.spacer_stiffness)
+    return force, tangent
+
+
+def cable_vertical_law(system: LumpedSystem, w):
+    """Vertical point load P_z(w) and its slope for every cable (MODEL.md §3).
+
+    Parameters
+    ----------
+    w : numpy.ndarray, shape (..., n)
+        Vertical displacements z_i [m], down positive.
+
+    Returns
+    -------
+    load, slope : numpy.ndarray, shape (..., n)
+        P_z [N] and dP_z/dw [N/m].
+    """
+    w = np.asarray(w, dtype=float)
+    if system.cable_law == "polynomial":
+        a1, a2, a3 = system.cable_poly.T
+        return a1 * w + a2 * w**2 + a3 * w**3, a1 + 2.0 * a2 * w + 3.0 * a3 * w**2
+    load = np.empty_like(w)
+    slope = np.empty_like(w)
+    for k, table in enumerate(system.cable_tables):
+        wk = w[..., k]
+        seg = np.clip(np.searchsorted(table.knots, wk) - 1, 0, len(table.knots) - 2)
+        u = wk - table.knots[seg]
+        c0, c1, c2, c3 = table.coefficients[seg].T if np.ndim(wk) else table.coefficients[seg]
+        load[..., k] = c0 + u * (c1 + u * (c2 + u * c3))
+        slope[..., k] = c1 + u * (2.0 * c2 + 3.0 * u * c3)
+    return load, slope
+
+
+def member_kinematics(eq: Equations, q, v):
+    """Member geometry: unit vectors, lengths, elongations and elongation rates.
+
+    Parameters
+    ----------
+    q, v : numpy.ndarray, shape (..., 2n)
+
+    Returns
+    -------
+    ex, ez, length, elongation, rate : numpy.ndarray, shape (..., m)
+    """
+    n = eq.system.n
+    px = eq.x_ref + q[..., :n]
+    pz = eq.z_ref + q[..., n:]
+    dx = px[..., eq.j] - px[..., eq.i]
+    dz = pz[..., eq.j] - pz[..., eq.i]
+    length = np.hypot(dx, dz)
+    ex, ez = dx / length, dz / length
+    rate = ex * (v[..., eq.j] - v[..., eq.i]) + ez * (v[..., n + eq.j] - v[..., n + eq.i])
+    return ex, ez, length, length - eq.system.rest_length, rate
+
+
+def member_forces(eq: Equations, q, v):
+    """Axial member force F_s + F_ds [N], tension positive; shape (..., m)."""
+    _, _, _, dl, rate = member_kinematics(eq, q, v)
+    fs, _ = spacer_law(eq.system, dl)
+    return fs + eq.system.spacer_damping * rate
+
+
+def nodal_forces(eq: Equations, q, v) -> np.ndarray:
+    """Generalised force on every coordinate (gravity dropped) [N], shape (2n,)."""
+    s = eq.system
+    n = s.n
+    x, z, vx, vz = q[:n], q[n:], v[:n], v[n:]
+    ex, ez, _, dl, rate = member_kinematics(eq, q, v)
+    fs, _ = spacer_law(s, dl)
+    f = fs + s.spacer_damping * rate
+    load, _ = cable_vertical_law(s, z)
+    d1, d2 = s.structural_damping, s.aero_damping
+    force = np.empty(2 * n)
+    force[:n] = -s.transverse_stiffness * x - d1 * vx - d2 * vx * np.abs(vx) + eq.incidence.T @ (f * ex)
+    force[n:] = -load - d1 * vz - d2 * vz * np.abs(vz) + eq.incidence.T @ (f * ez)
+    return force
+
+
+def rhs(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
+    """dy/dt = (v, M^-1 F(q, v)) for scipy's ``solve_ivp``."""
+    n2 = 2 * eq.system.n
+    q, v = y[:n2], y[n2:]
+    acc = nodal_forces(eq, q, v) * np.tile(eq.inv_mass, 2)
+    return np.concatenate([v, acc])
+
+
+def force_jacobians(eq: Equations, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic dF/dq and dF/dv of :func:`nodal_forces`, shape (2n, 2n) each [N/m, N s/m].
+
+    For member k with unit vector e, length l and relative velocity dv,
+    the force on i is ``F e`` with ``F = F_s(l - l0) + d_s e.dv``; its derivative with
+    respect to r_j is ``K = F_s' e e^T + d_s e ((I - e e^T) dv)^T / l + F (I - e e^T)/l``
+    and with respect to v_j is ``C = d_s e e^T``; r_i and the force on j follow by sign.
+    """
+    s = eq.system
+    n = s.n
+    ex, ez, length, dl, rate = member_kinematics(eq, q, v)
+    fs, tangent = spacer_law(s, dl)
+    f = fs + s.spacer_damping * rate
+    kq = np.zeros((2 * n, 2 * n))
+    kv = np.zeros((2 * n, 2 * n))
+    for k, (i, j) in enumerate(s.members):
+        e = np.array([ex[k], ez[k]])
+        proj = np.eye(2) - np.outer(e, e)
+        dv = np.array([v[j] - v[i], v[n + j] - v[n + i]])
+        km = (tangent[k] * np.outer(e, e) + s.spacer_damping * np.outer(e, proj @ dv) / length[k]
+              + f[k] * proj / length[k])
+        cm = s.spacer_damping * np.outer(e, e)
+        rows_i, rows_j = [i, n + i], [j, n + j]
+        for mat, out in ((km, kq), (cm, kv)):
+            out[np.ix_(rows_i, rows_j)] += mat
+            out[np.ix_(rows_i, rows_i)] -= mat
+            out[np.ix_(rows_j, rows_i)] += mat
+            out[np.ix_(rows_j, rows_j)] -= mat
+    _, slope = cable_vertical_law(s, q[n:])
+    kq[np.arange(n), np.arange(n)] -= s.transverse_stiffness
+    kq[np.arange(n, 2 * n), np.arange(n, 2 * n)] -= slope
+    damping = s.structural_damping + 2.0 * s.aero_damping * np.abs(v.reshape(2, n))
+    kv[np.arange(2 * n), np.arange(2 * n)] -= damping.ravel()
+    return kq, kv
+
+
+def jacobian(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
+    """Analytic d(dy/dt)/dy, shape (4n, 4n), for the implicit scipy methods."""
+    n2 = 2 * eq.system.n
+    kq, kv = force_jacobians(eq, y[:n2], y[n2:])
+    inv_m = np.tile(eq.inv_mass, 2)[:, None]
+    jac = np.zeros((2 * n2, 2 * n2))
+    jac[:n2, n2:] = np.eye(n2)
+    jac[n2:, :n2] = inv_m * kq
+    jac[n2:, n2:] = inv_m * kv
+    return jac
+
+
+def mechanical_energy(eq: Equations, q, v):
+    """Kinetic plus elastic energy [J] (polynomial cable law, gravity dropped); broadcasts.
+
+    With every damping constant zero this is conserved, which the tests use.
+    """
+    s = eq.system
+    n = s.n
+    x, z = q[..., :n], q[..., n:]
+    kinetic = 0.5 * np.sum(np.tile(s.mass, 2) * v**2, axis=-1)
+    a1, a2, a3 = s.cable_poly.T
+    cable_e = np.sum(0.5 * s.transverse_stiffness * x**2
+                     + a1 * z**2 / 2 + a2 * z**3 / 3 + a3 * z**4 / 4, axis=-1)
+    _, _, _, dl, _ = member_kinematics(eq, q, v)
+    inner = np.abs(dl) < s.critical_elongation
+    d0 = s.critical_elongation
+    outer = (s.spacer_cubic * d0**4 / 4 + s.spacer_offset * (np.abs(dl) - d0)
+             + s.spacer_stiffness * (dl**2 - d0**2) / 2)
+    spacer_e = np.sum(np.where(inner, s.spacer_cubic * dl**4 / 4, outer), axis=-1)
+    return kinetic + cable_e + spacer_e
