@@ -1,0 +1,161 @@
+"""Static equilibrium and linearisation of the Exudyn spacer model.
+
+* :func:`static_equilibrium`: Exudyn's own static solver (``mbs.SolveStatic``, Newton on the
+  force balance) started from a given state with zero velocities.  The damping terms see the
+  stored initial velocities, so they are set to zero explicitly; a failed solve leaves the
+  starting state in place, so failure is detected from the exception, never from the numbers.
+* :func:`eigenvalues`: eigenvalues of the first-order system matrix
+
+      A = [[0, I], [-M^-1 K, -M^-1 D]],   K = -d(f)/dq,  D = -d(f)/dv,
+
+  the Jacobian of ``(q, v)' = (v, M^-1 f(q, v))`` at the state (q, v = 0).  M, K and D come
+  from Exudyn (``mbs.ComputeLinearizedSystem``: the static solver's mass matrix and its ODE2
+  right-hand-side Jacobians, which for user-function connectors are forward differences, so
+  K is good to ~1e-6 of max |K|, see :func:`_static_settings`).
+  This is the same quantity as the eigenvalues of the reference side's first-order Jacobian
+  ``[[0, I], [M^-1 dF/dq, M^-1 dF/dv]]``; the Exudyn y = -z flip is a similarity transform and
+  leaves them unchanged.  Complex, in rad/s; an undamped mode of frequency f Hz gives
+  +-2 pi f i.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import exudyn as exu
+
+from reference.lumping import LumpedSystem
+
+from multibody.build import Model, build
+
+
+class StaticSolveError(RuntimeError):
+    """Exudyn's static solver did not converge (the message carries Exudyn's reason)."""
+
+
+def _model_at(system: LumpedSystem, q: np.ndarray, uf: str) -> Model:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (system.n_dof,):
+        raise ValueError(f"q has shape {q.shape}: must be ({system.n_dof},), order (x..., z...)")
+    if not np.all(np.isfinite(q)):
+        raise ValueError("q must be finite")
+    model = build(system, uf=uf)
+    # After Assemble (done by build): Assemble would re-read the nodes' initial values.
+    model.set_initial_state(q, np.zeros(system.n_dof))
+    return model
+
+
+def _static_settings() -> exu.SimulationSettings:
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    ss.solution.sensors.active = False      # no time history in a static solve
+    ss.show.globalTimers = False
+    st = ss.staticSolver
+    st.verboseMode = 0                      # the static solver's default is 1 (prints)
+    st.numberOfLoadSteps = 1                # full load at once: started near the equilibrium
+    st.newton.relativeTolerance = 1e-12
+    st.newton.absoluteTolerance = 1e-10
+    st.newton.maxIterations = 50
+    # Forward-difference step of the UF connectors' Jacobians, relative to max(|q|, 0.01 m).
+    # Exudyn's 1e-7 leaves K off by ~4e-5 (relative to max |K|, checked against a central
+    # difference of the closed-form forces, quad 30 mm at its static equilibrium); 1e-9 gives
+    # ~1e-6, the forward-difference optimum (1e-10 is worse again: round-off).
+    st.newton.numericalDifferentiation.relativeEpsilon = 1e-9
+    return ss
+
+
+def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
+                       uf: str = "symbolic") -> np.ndarray:
+    """Static equilibrium by Exudyn's static solver, started from ``q_start`` at rest.
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    q_start : numpy.ndarray, shape (2n,)
+        Start coordinates ``(x..., z...)`` [m], e.g. the final state of a dynamic run.
+    uf : {"symbolic", "python"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (2n,)
+        Equilibrium coordinates [m] (project convention).
+
+    Raises
+    ------
+    StaticSolveError
+        If Exudyn's static solver stops without converging.
+    """
+    model = _model_at(system, q_start, uf)
+    ss = _static_settings()
+    print_old = exu.config.printToConsole
+    exu.config.printToConsole = False
+    try:
+        model.mbs.SolveStatic(ss)
+    except exu.SolverError as exc:
+        solver = model.mbs.sys.get("staticSolver")
+        reason = solver.GetErrorString().strip() if solver is not None else ""
+        raise StaticSolveError(f"Exudyn's static solver failed from the given start: "
+                               f"{reason or exc}") from None
+    finally:
+        exu.config.printToConsole = print_old
+    q = model.current_coordinates()
+    if not np.all(np.isfinite(q)):
+        raise StaticSolveError("Exudyn's static solver returned a non-finite state")
+    return q
+
+
+def linearized_system(system: LumpedSystem, q: np.ndarray, *,
+                      uf: str = "symbolic") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exudyn's M, K = -df/dq, D = -df/dv at (q, v = 0), in the project's coordinate order.
+
+    Returns
+    -------
+    (M, K, D) : numpy.ndarray, each (2n, 2n)
+        Rows/columns ordered ``(x..., z...)``, z down (the y-flip applied to K and D: a
+        diagonal sign change S K S with S = diag(1..1, -1..-1), M unchanged).
+    """
+    model = _model_at(system, q, uf)
+    print_old = exu.config.printToConsole
+    exu.config.printToConsole = False
+    try:
+        mass, stiff, damp = model.mbs.ComputeLinearizedSystem(_static_settings())
+    finally:
+        exu.config.printToConsole = print_old
+    n = system.n
+    # Exudyn index of each project coordinate: x_i -> node i's first, z_i -> its second.
+    index = np.array([model.ode2_index[i] for i in range(n)]
+                     + [model.ode2_index[i] + 1 for i in range(n)])
+    sign = np.concatenate([np.ones(n), -np.ones(n)])
+    flip = np.outer(sign, sign)
+
+    def reorder(a):
+        return np.asarray(a)[np.ix_(index, index)] * flip
+    return reorder(mass), reorder(stiff), reorder(damp)
+
+
+def eigenvalues(system: LumpedSystem, q: np.ndarray, *, uf: str = "symbolic",
+                damped: bool = True) -> np.ndarray:
+    """Eigenvalues of the linearised first-order system at (q, v = 0).
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    q : numpy.ndarray, shape (2n,)
+        Linearisation point [m].
+    uf : {"symbolic", "python"}
+    damped : bool
+        If False, D is set to zero (the undamped system: purely imaginary pairs +-i omega).
+
+    Returns
+    -------
+    numpy.ndarray of complex, shape (4n,)
+        Eigenvalues of ``[[0, I], [-M^-1 K, -M^-1 D]]`` [rad/s], sorted by |imaginary part|,
+        then imaginary part, then real part (conjugate pairs adjacent, slow modes first).
+    """
+    mass, stiff, damp = linearized_system(system, q, uf=uf)
+    size = mass.shape[0]
+    inv_m = np.linalg.inv(mass)
+    a = np.block([[np.zeros((size, size)), np.eye(size)],
+                  [-inv_m @ stiff, -inv_m @ damp if damped else np.zeros((size, size))]])
+    lam = np.linalg.eigvals(a).astype(complex)
+    order = np.lexsort((lam.real, lam.imag, np.abs(lam.imag)))
+    return lam[order]
