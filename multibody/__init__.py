@@ -9,7 +9,9 @@ are imported from the reference side: the forces are assembled here, independent
 
 from multibody.build import UF_MODES, BuildError, Model, build
 from multibody.solve import METHODS, MethodError, solve
-from multibody.statics import StaticSolveError, eigenvalues, linearized_system, static_equilibrium
+from multibody.statics import (StaticSolveError, eigenvalues, linearized_system,
+                               static_equilibrium, static_residual)
 
 __all__ = ["UF_MODES", "BuildError", "Model", "build", "METHODS", "MethodError", "solve",
-           "StaticSolveError", "eigenvalues", "linearized_system", "static_equilibrium"]
+           "StaticSolveError", "eigenvalues", "linearized_system", "static_equilibrium",
+           "static_residual"]

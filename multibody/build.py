@@ -327,6 +327,9 @@ class Model:
         Per subconductor / per member (order of ``system.members``).
     displacement_sensors, velocity_sensors, force_sensors : tuple of SensorIndex
         Per node (3 components, Exudyn frame) / per member (ForceLocal, 1 component).
+    cable_functions, spacer_functions : tuple
+        The user function given to each connector: an ``exudyn.symbolic.UserFunction``
+        (``.Evaluate(mbs, t, i, ...)`` calls it from Python) or the Python callback.
     keep_alive : list
         The symbolic user functions: their expression trees must outlive every solve.
     """
@@ -344,6 +347,8 @@ class Model:
     displacement_sensors: tuple
     velocity_sensors: tuple
     force_sensors: tuple
+    cable_functions: tuple
+    spacer_functions: tuple
     keep_alive: list = field(default_factory=list, repr=False)
 
     @property
@@ -403,10 +408,11 @@ def _attach(mbs, item, function, m, keep_alive):
     # expression tree and give the connector that tree; the tree must stay referenced.
     if m is PLAIN_MATH:
         mbs.SetObjectParameter(item, "springForceUserFunction", function)
-        return
+        return function
     symbolic = CreateSymbolicUserFunction(mbs, function, "springForceUserFunction", item)
     mbs.SetObjectParameter(item, "springForceUserFunction", symbolic)
     keep_alive.append(symbolic)
+    return symbolic
 
 
 def _add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium, m, keep_alive):
@@ -415,7 +421,7 @@ def _add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium, m, ke
     # the node's displacement from its cable's equilibrium.  stiffness/damping hold the
     # small-displacement linearisation (what the built-in law would use without a user
     # function); the user function replaces that law by the full one.
-    ties = []
+    ties, functions = [], []
     for i, node in enumerate(nodes):
         law = cable_law(system, i)
         k_z = float(system.cable_poly[i, 0]) if law.poly is not None else float(
@@ -427,9 +433,9 @@ def _add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium, m, ke
             stiffness=[law.transverse_stiffness, k_z, 0.0],
             damping=[law.structural_damping, law.structural_damping, 0.0],
             show=False)
-        _attach(mbs, tie, _cable_user_function(m, law), m, keep_alive)
+        functions.append(_attach(mbs, tie, _cable_user_function(m, law), m, keep_alive))
         ties.append(tie)
-    return tuple(ties)
+    return tuple(ties), tuple(functions)
 
 
 def _add_spacer_members(mbs, system: LumpedSystem, nodes, m, keep_alive):
@@ -439,14 +445,14 @@ def _add_spacer_members(mbs, system: LumpedSystem, nodes, m, keep_alive):
     # off its nominal place).  One law for all members (MODEL.md §5): one user function is
     # recorded per member all the same, which keeps each connector self-contained.
     law = spacer_law(system)
-    members = []
+    members, functions = [], []
     for (i, j), rest in zip(system.members, system.rest_length):
         member = mbs.CreateSpringDamper(
             itemNumbers=[nodes[int(i)], nodes[int(j)]], referenceLength=float(rest),
             stiffness=law.stiffness, damping=law.damping, show=False)
-        _attach(mbs, member, _spacer_user_function(m, law), m, keep_alive)
+        functions.append(_attach(mbs, member, _spacer_user_function(m, law), m, keep_alive))
         members.append(member)
-    return tuple(members)
+    return tuple(members), tuple(functions)
 
 
 def _add_sensors(mbs, nodes, members):
@@ -492,8 +498,8 @@ def build(system: LumpedSystem, *, uf: str = "symbolic") -> Model:
 
     ground = _add_ground(mbs)
     nodes, bodies, equilibrium = _add_mass_points(mbs, system)
-    ties = _add_cable_ties(mbs, system, ground, nodes, equilibrium, m, keep_alive)
-    members = _add_spacer_members(mbs, system, nodes, m, keep_alive)
+    ties, tie_functions = _add_cable_ties(mbs, system, ground, nodes, equilibrium, m, keep_alive)
+    members, member_functions = _add_spacer_members(mbs, system, nodes, m, keep_alive)
     disp, vel, force = _add_sensors(mbs, nodes, members)
     mbs.Assemble()
 
@@ -501,4 +507,5 @@ def build(system: LumpedSystem, *, uf: str = "symbolic") -> Model:
     return Model(system=system, uf=uf, container=container, mbs=mbs, ground=ground,
                  nodes=nodes, bodies=bodies, ode2_index=ode2_index, cable_connectors=ties,
                  spacer_connectors=members, displacement_sensors=disp, velocity_sensors=vel,
-                 force_sensors=force, keep_alive=keep_alive)
+                 force_sensors=force, cable_functions=tie_functions,
+                 spacer_functions=member_functions, keep_alive=keep_alive)

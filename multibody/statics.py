@@ -2,8 +2,11 @@
 
 * :func:`static_equilibrium`: Exudyn's own static solver (``mbs.SolveStatic``, Newton on the
   force balance) started from a given state with zero velocities.  The damping terms see the
-  stored initial velocities, so they are set to zero explicitly; a failed solve leaves the
-  starting state in place, so failure is detected from the exception, never from the numbers.
+  stored initial velocities, so they are set to zero explicitly.  A failed solve leaves the
+  starting state in place, so failure is detected from the exception, never from the numbers;
+  and since Newton's test is relative to the start residual, a "converged" result's own
+  residual (Exudyn's right-hand side, :func:`static_residual`) is checked as well, with up to
+  :data:`MAX_RESTARTS` Newton restarts from the result.
 * :func:`eigenvalues`: eigenvalues of the first-order system matrix
 
       A = [[0, I], [-M^-1 K, -M^-1 D]],   K = -d(f)/dq,  D = -d(f)/dv,
@@ -24,8 +27,9 @@ import numpy as np
 import exudyn as exu
 
 from reference.lumping import LumpedSystem
+from reference.result import check_plausible
 
-from multibody.build import Model, build
+from multibody.build import Model, build, from_exudyn
 
 
 class StaticSolveError(RuntimeError):
@@ -63,6 +67,55 @@ def _static_settings() -> exu.SimulationSettings:
     return ss
 
 
+def _residual(model: Model, q: np.ndarray) -> np.ndarray:
+    # Exudyn's own ODE2 right-hand side (connector forces + loads) at (q, v = 0).
+    system = model.system
+    model.set_initial_state(q, np.zeros(system.n_dof))
+    ss = _static_settings()
+    solver = exu.MainSolverStatic()
+    solver.InitializeSolver(model.mbs, ss)
+    try:
+        solver.ComputeODE2RHS(model.mbs)
+        rhs = np.asarray(solver.GetSystemResidual())[:model.n_ode2]
+    finally:
+        solver.FinalizeSolver(model.mbs, ss)
+    xy = np.array([rhs[i:i + 2] for i in model.ode2_index])
+    return from_exudyn(system, xy)
+
+
+def static_residual(system: LumpedSystem, q: np.ndarray, *, uf: str = "symbolic") -> np.ndarray:
+    """Net static force on every mass at (q, v = 0), from Exudyn's right-hand side.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2n,)
+        ``(F_x..., F_z...)`` [N], z down; zero at an equilibrium.
+    """
+    return _residual(_model_at(system, q, uf), np.asarray(q, dtype=float))
+
+
+RESIDUAL_TOLERANCE = 1e-8
+"""Accepted max |residual| of a static solution, relative to the largest weight m_i g."""
+
+
+MAX_RESTARTS = 2
+"""Newton restarts from the static solver's own result when its residual is too large."""
+
+
+def _solve_static(model: Model) -> None:
+    print_old = exu.config.printToConsole
+    exu.config.printToConsole = False
+    try:
+        model.mbs.SolveStatic(_static_settings())
+    except exu.SolverError as exc:
+        solver = model.mbs.sys.get("staticSolver")
+        reason = solver.GetErrorString().strip() if solver is not None else ""
+        raise StaticSolveError(f"Exudyn's static solver failed from the given start: "
+                               f"{reason or exc}") from None
+    finally:
+        exu.config.printToConsole = print_old
+
+
 def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
                        uf: str = "symbolic") -> np.ndarray:
     """Static equilibrium by Exudyn's static solver, started from ``q_start`` at rest.
@@ -82,25 +135,27 @@ def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
     Raises
     ------
     StaticSolveError
-        If Exudyn's static solver stops without converging.
+        If Exudyn's static solver stops without converging, returns a runaway state, or
+        leaves a residual above :data:`RESIDUAL_TOLERANCE` times the largest weight.
     """
     model = _model_at(system, q_start, uf)
-    ss = _static_settings()
-    print_old = exu.config.printToConsole
-    exu.config.printToConsole = False
-    try:
-        model.mbs.SolveStatic(ss)
-    except exu.SolverError as exc:
-        solver = model.mbs.sys.get("staticSolver")
-        reason = solver.GetErrorString().strip() if solver is not None else ""
-        raise StaticSolveError(f"Exudyn's static solver failed from the given start: "
-                               f"{reason or exc}") from None
-    finally:
-        exu.config.printToConsole = print_old
-    q = model.current_coordinates()
-    if not np.all(np.isfinite(q)):
-        raise StaticSolveError("Exudyn's static solver returned a non-finite state")
-    return q
+    scale = float(np.max(system.weight))
+    residual = float("inf")
+    # Exudyn's Newton test is relative to the start residual, so from a far start it can stop
+    # at a state that is close to, but not at, the equilibrium: check the result itself and
+    # restart Newton from it (then the start residual is small and it converges in 1-3 steps).
+    for _ in range(MAX_RESTARTS + 1):
+        _solve_static(model)
+        q = model.current_coordinates()
+        blown = check_plausible(q[None, :])
+        if blown is not None:
+            raise StaticSolveError(f"Exudyn's static solver returned an implausible state: {blown}")
+        residual = float(np.max(np.abs(_residual(model, q))))   # also sets q as the new start
+        if residual <= RESIDUAL_TOLERANCE * scale:
+            return q
+    raise StaticSolveError(f"Exudyn's static solver stopped at a residual of {residual:.3g} N "
+                           f"(> {RESIDUAL_TOLERANCE:g} x max weight {scale:.4g} N) after "
+                           f"{MAX_RESTARTS} restarts")
 
 
 def linearized_system(system: LumpedSystem, q: np.ndarray, *,
