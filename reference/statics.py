@@ -39,13 +39,26 @@ def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
     """
     eq = Equations(system)
     zero = np.zeros(system.n_dof)
-    sol = root(lambda q: nodal_forces(eq, q, zero), np.asarray(q_start, dtype=float),
-               jac=lambda q: force_jacobians(eq, q, zero)[0], method="hybr",
-               options={"xtol": 1e-13})
-    residual = float(np.max(np.abs(nodal_forces(eq, sol.x, zero))))
+
+    def residual(q):
+        return nodal_forces(eq, q, zero)
+
+    def stiffness(q):
+        return force_jacobians(eq, q, zero)[0]
+
+    # Levenberg-Marquardt: Powell's hybrid method stalls from states still swinging (t_end of
+    # a few seconds), LM reached the same equilibrium from every start tried.
+    sol = root(residual, np.asarray(q_start, dtype=float), jac=stiffness, method="lm",
+               options={"xtol": 1e-14, "ftol": 1e-14})
+    q = sol.x
+    for _ in range(3):  # Newton polish: quadratic convergence once LM is close
+        if not np.all(np.isfinite(q)):
+            break
+        q = q - np.linalg.lstsq(stiffness(q), residual(q), rcond=None)[0]
+    worst = float(np.max(np.abs(residual(q)))) if np.all(np.isfinite(q)) else float("nan")
     scale = float(np.max(system.weight))
-    if not np.all(np.isfinite(sol.x)) or residual > tol * scale:
+    if not worst <= tol * scale:
         raise StaticSolveError(
-            f"static solve did not converge: residual {residual:.3g} N > {tol * scale:.3g} N "
+            f"static solve did not converge: residual {worst:.3g} N > {tol * scale:.3g} N "
             f"({sol.message})")
-    return sol.x, member_forces(eq, sol.x, zero)
+    return q, member_forces(eq, q, zero)

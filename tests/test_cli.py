@@ -1,0 +1,75 @@
+"""The CLI contract: JSON keys, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from comparison.cli import main
+from comparison.metrics import METRIC_KEYS
+from reference.scene import KEYS
+
+
+def _run(capsys, *argv):
+    """Run the CLI in-process; argparse's usage errors arrive as SystemExit."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_json_has_every_metric_and_scene_key(capsys):
+    code, out, err = _run(capsys, "simulate", "--bundle", "quad", "--ice-mm", "20", "--t-end", "5", "--json")
+    assert code == 0, err
+    record = json.loads(out)
+    assert set(METRIC_KEYS) <= set(record) and set(KEYS) <= set(record)
+    assert record["engine"] == "reference" and record["method"] == "LSODA"
+    assert record["wall_time_s"] > 0 and record["ice.thickness"] == 0.02
+    assert record["status"] == "success"
+
+
+def test_simulate_table_and_explain(capsys):
+    code, out, _ = _run(capsys, "simulate", "--bundle", "twin", "--ice-mm", "10", "--t-end", "3")
+    assert code == 0 and "max_rotation_deg" in out
+    code, out, _ = _run(capsys, "explain", "--bundle", "twin", "--ice-mm", "30")
+    assert code == 0
+    assert "56713.8" in out and "3132.2" in out and "1268.4" in out and "7937.3" in out
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["simulate", "--bundle", "quad", "--ice-mm", "30", "--set", "ice.thicknes=0.1"], "did you mean 'ice.thickness'"),
+    (["simulate", "--bundle", "quad", "--ice-mm", "300"], "ice.thickness = 0.3: must be in [0, 0.2] m"),
+    (["simulate", "--bundle", "quad", "--ice-mm", "nan"], "--ice-mm = nan"),
+    (["simulate", "--bundle", "quad", "--ice-mm", "x"], "invalid float value: 'x'"),
+    (["simulate", "--bundle", "hexa", "--ice-mm", "30"], "invalid choice: 'hexa'"),
+    (["simulate", "--ice-mm", "30"], "--bundle: missing"),
+    (["simulate", "--bundle", "quad", "--method", "RK99"], "must be one of RK45, DOP853"),
+    (["simulate", "--bundle", "quad", "--rtol", "-1"], "--rtol = -1.0: must be a finite number > 0"),
+    (["simulate", "--bundle", "quad", "--set", "noequals"], "must be KEY=VALUE"),
+    (["simulate", "--bundle", "quad", "--set", "ice.shedding_subconductor=7"], "in 1..4"),
+    (["simulate", "--bundle", "quad", "--scenario", "/nonexistent.toml"], "cannot be read"),
+    (["simulate", "--bundle", "quad", "--uf", "python"], "not an option of the reference engine"),
+])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, fragment):
+    code, out, err = _run(capsys, *argv)
+    assert code == 2 and out == ""
+    assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_solver_failure_exits_3(capsys):
+    code, out, err = _run(capsys, "simulate", "--bundle", "quad", "--ice-mm", "30", "--method", "RK45",
+                          "--rtol", "1e-13", "--atol", "1e-15", "--timeout", "0.05", "--json")
+    assert code == 3 and json.loads(out)["status"] == "timeout" and "solver failure" in err
+
+
+def test_scenario_file_and_module_entry_point(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('bundle = "triple"\n[ice]\nthickness = 0.02\n')
+    done = subprocess.run([sys.executable, "-m", "comparison", "simulate", "--scenario", str(f),
+                           "--t-end", "2", "--json"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    record = json.loads(done.stdout)
+    assert record["bundle"] == "triple" and record["ice.thickness"] == 0.02

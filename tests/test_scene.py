@@ -1,0 +1,98 @@
+"""The scene: presets, overrides, TOML files, and every validation rule."""
+
+import math
+
+import pytest
+
+from reference.scene import KEYS, Scene, SceneError, from_toml, parse_value, preset
+
+
+def test_presets_hold_every_key_with_paper_defaults():
+    for bundle, shed in (("twin", 2), ("triple", 3), ("quad", 4)):
+        s = preset(bundle)
+        assert set(s.values) == set(KEYS)
+        assert s["ice.shedding_subconductor"] == shed
+        assert s["span.length"] == 200.0 and s["conductor.diameter"] == 0.0356
+
+
+def test_with_changes_one_key_and_keeps_the_original():
+    base = preset("quad")
+    changed = base.with_({"ice.thickness": 0.04})
+    assert changed["ice.thickness"] == 0.04 and base["ice.thickness"] == 0.03
+    assert changed.changed_keys() == {"ice.thickness": 0.04}
+    assert base.with_(bundle="twin")["ice.shedding_subconductor"] == 2
+
+
+def test_scene_is_frozen():
+    s = preset("twin")
+    with pytest.raises(TypeError):
+        s.values["ice.thickness"] = 1.0  # type: ignore[index]
+
+
+def test_toml_scenario_loads_tables(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('bundle = "triple"\n[ice]\nthickness = 0.05\n[model]\ncable_law = "exact"\n')
+    s = from_toml(f)
+    assert s.bundle == "triple" and s["ice.thickness"] == 0.05 and s["model.cable_law"] == "exact"
+
+
+def _error(fn):
+    with pytest.raises(SceneError) as info:
+        fn()
+    return str(info.value)
+
+
+@pytest.mark.parametrize("key,value,fragment", [
+    ("conductor.diameter", -0.01, "must be > 0"),
+    ("conductor.area", 0.0, "must be > 0"),
+    ("span.length", math.inf, "must be finite"),
+    ("span.bare_sag", math.nan, "must be finite"),
+    ("conductor.damping_ratio", -0.1, "must be >= 0"),
+    ("ice.thickness", 0.5, "must be in [0, 0.2] m"),
+    ("ice.thickness", "thick", "must be a number"),
+    ("ice.density", True, "not a boolean"),
+    ("ice.shedding_subconductor", 5, "in 1..4"),
+    ("ice.shedding_subconductor", 0, "in 1..4"),
+    ("ice.shedding_subconductor", 2.5, "integer"),
+    ("model.cable_law", "spline", "must be one of polynomial, exact"),
+    ("model.fit_half_range", -1.0, "'auto' or a number > 0"),
+    ("model.fit_half_range", 7.0, "must be < span.bare_sag"),
+    ("model.modal_mass_fraction", 1.5, "in (0, 1]"),
+    ("span.bare_sag", 60.0, "span.length/4"),
+    ("spacer.critical_elongation", 0.6, "must be < spacer.length"),
+])
+def test_each_rule_names_key_value_and_rule(key, value, fragment):
+    msg = _error(lambda: preset("quad").with_({key: value}))
+    assert msg.startswith(key) and fragment in msg
+    assert repr(value) in msg or str(value) in msg
+
+
+def test_unknown_key_gets_did_you_mean():
+    msg = _error(lambda: preset("quad").with_({"ice.thicknes": 0.02}))
+    assert "unknown key 'ice.thicknes'" in msg and "did you mean 'ice.thickness'" in msg
+
+
+def test_unknown_bundle_and_table(tmp_path):
+    assert "must be one of twin, triple, quad" in _error(lambda: Scene("hexa"))
+    f = tmp_path / "s.toml"
+    f.write_text('bundle = "quad"\n[spacers]\nlength = 0.4\n')
+    assert "did you mean '[spacer]'" in _error(lambda: from_toml(f))
+
+
+def test_bad_files_are_scene_errors(tmp_path):
+    assert "cannot be read" in _error(lambda: from_toml(tmp_path / "missing.toml"))
+    f = tmp_path / "bad.toml"
+    f.write_text("bundle = quad\n")
+    assert "is not valid TOML" in _error(lambda: from_toml(f))
+    f.write_text("[ice]\nthickness = 0.01\n")
+    assert "'bundle' is missing" in _error(lambda: from_toml(f))
+    f.write_bytes(b"\xff\xfe")
+    assert "not UTF-8" in _error(lambda: from_toml(f))
+
+
+def test_parse_value_types():
+    assert parse_value("ice.thickness", "0.02") == 0.02
+    assert parse_value("ice.shedding_subconductor", "3") == 3
+    assert parse_value("model.fit_half_range", "auto") == "auto"
+    assert "must be a number" in _error(lambda: parse_value("ice.density", "heavy"))
+    assert "did you mean" in _error(lambda: parse_value("ice.densty", "1"))
