@@ -18,6 +18,7 @@ import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, OdeSolution
 from scipy.optimize import minimize_scalar
 
+from reference import fixed_step
 from reference.lumping import LumpedSystem
 from reference.ode import Equations, jacobian, member_forces, rhs
 from reference.result import MethodError, Status, Trajectory, check_plausible
@@ -32,10 +33,12 @@ COARSE_SAMPLE_S = 2e-3
 
 @dataclass(frozen=True)
 class MethodInfo:
-    """One scipy integrator: its class and whether it uses a Jacobian."""
+    """One integrator: its scipy class (None for a hand-written fixed-step one) and whether it
+    uses a Jacobian."""
 
-    solver: type
+    solver: type | None
     implicit: bool
+    fixed_step: bool = False
 
 
 METHODS: dict[str, MethodInfo] = {
@@ -44,8 +47,10 @@ METHODS: dict[str, MethodInfo] = {
     "Radau": MethodInfo(Radau, True),
     "BDF": MethodInfo(BDF, True),
     "LSODA": MethodInfo(LSODA, True),
+    **{name: MethodInfo(None, False, fixed_step=True) for name in fixed_step.FIXED_STEP_METHODS},
 }
-"""Reference integrators by their scipy names."""
+"""Reference integrators: scipy's by their scipy names, then the fixed-step ones of
+:mod:`reference.fixed_step` (these take ``step`` instead of tolerances)."""
 
 JACOBIANS = ("analytic", "fd")
 
@@ -74,7 +79,8 @@ def sample_times(t_end: float) -> np.ndarray:
 
 def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = DEFAULT_RTOL,
           atol: float = DEFAULT_ATOL, t_end: float = 60.0, jac: str = "analytic",
-          max_step: float = np.inf, timeout: float | None = None) -> Trajectory:
+          max_step: float = np.inf, timeout: float | None = None,
+          step: float | None = None) -> Trajectory:
     """Integrate the reference ODE from the ice-shedding state (MODEL.md §7).
 
     Parameters
@@ -92,6 +98,9 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = D
         Largest step [s].
     timeout : float, optional
         Wall-clock limit [s]; the run then ends with ``Status.TIMEOUT``.
+    step : float, optional
+        Step size of a fixed-step method [s] (:func:`reference.fixed_step.solve`); an error
+        for the adaptive ones.  Fixed-step methods ignore the tolerances and ``max_step``.
 
     Returns
     -------
@@ -99,6 +108,12 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = D
         ``status`` says how it ended; histories up to the last completed step.
     """
     info = check_method(method, jac)
+    if info.fixed_step:
+        return fixed_step.solve(system, method, step=step, t_end=t_end, timeout=timeout)
+    if step is not None:
+        raise MethodError(f"step = {step!r}: only for the fixed-step methods "
+                          f"{', '.join(fixed_step.FIXED_STEP_METHODS)}; {method} is adaptive "
+                          "(use rtol/atol)")
     if not (np.isfinite(t_end) and t_end > 0):
         raise MethodError(f"t_end = {t_end!r}: must be a finite number > 0 [s]")
     for name, tol in (("rtol", rtol), ("atol", atol)):

@@ -65,7 +65,7 @@ def spec_from_args(args: argparse.Namespace) -> MethodSpec:
         value = getattr(args, name)
         if value is not None:
             settings[name] = value
-    per_engine = {"reference": ("jac",), "multibody": ("step", "uf")}
+    per_engine = {"reference": ("jac", "step"), "multibody": ("step", "uf")}
     for name in ("jac", "step", "uf"):
         value = getattr(args, name)
         if value is None:

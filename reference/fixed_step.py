@@ -1,0 +1,259 @@
+"""Hand-written fixed-step integrators of the reference ODE (stability and work-precision studies).
+
+scipy has no fixed-step integrator, and the stability study needs methods whose
+stability region is known exactly.  Three one-step methods, all on
+:func:`reference.ode.rhs`:
+
+``RK4``
+    Classic 4-stage Runge-Kutta (order 4).  Stability function
+    R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: real-axis extent 2.785, imaginary-axis
+    extent 2.828 (= 2 sqrt 2).
+``ExplicitEuler``
+    y += h f(y) (order 1).  R(z) = 1 + z: stable only in the disk |1 + z| <= 1, so an
+    undamped oscillation always grows; a mode with damping ratio zeta and frequency
+    omega needs h <= 2 zeta / omega.
+``SymplecticEuler``
+    Semi-implicit Euler: v += h a(q, v), then q += h v_new (order 1, explicit).
+    Undamped oscillator stable for omega h <= 2, like Verlet/leapfrog.
+
+Output follows :func:`reference.solve.sample_times` (fine in the impact window,
+coarse after): between step ends the state is a cubic Hermite interpolant of
+the step-end states and slopes, so a step larger than the sample spacing is
+sampled without inventing accuracy the method does not have.  The peak member
+force is taken from those samples (no sub-sample refinement as in the adaptive
+solvers; the 5e-5 s fine spacing keeps that loss below ~1e-4 relative).
+
+A non-finite or runaway state ends the run with :attr:`Status.DIVERGED`; a
+wall-clock limit with :attr:`Status.TIMEOUT`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from reference.lumping import LumpedSystem
+from reference.ode import Equations, member_forces, rhs
+from reference.result import (RUNAWAY_DISPLACEMENT_M, MethodError, Status, Trajectory,
+                              check_plausible)
+
+Rhs = Callable[[float, np.ndarray], np.ndarray]
+
+
+def _rk4_step(f: Rhs, t: float, y: np.ndarray, h: float, k1: np.ndarray) -> np.ndarray:
+    k2 = f(t + h / 2, y + h / 2 * k1)
+    k3 = f(t + h / 2, y + h / 2 * k2)
+    k4 = f(t + h, y + h * k3)
+    return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _euler_step(f: Rhs, t: float, y: np.ndarray, h: float, k1: np.ndarray) -> np.ndarray:
+    return y + h * k1
+
+
+def _symplectic_euler_step(f: Rhs, t: float, y: np.ndarray, h: float, k1: np.ndarray) -> np.ndarray:
+    # y = (q, v), k1 = (v, a(q, v)): kick the velocity first, then drift with the new velocity.
+    half = len(y) // 2
+    v_new = y[half:] + h * k1[half:]
+    return np.concatenate([y[:half] + h * v_new, v_new])
+
+
+@dataclass(frozen=True)
+class FixedStepMethod:
+    """One hand-written fixed-step method.
+
+    Attributes
+    ----------
+    step : callable
+        ``step(f, t, y, h, f(t, y)) -> y_next``.
+    order : int
+        Convergence order.
+    rhs_per_step : int
+        Right-hand-side evaluations per step.
+    """
+
+    step: Callable[[Rhs, float, np.ndarray, float, np.ndarray], np.ndarray]
+    order: int
+    rhs_per_step: int
+
+
+FIXED_STEP_METHODS: dict[str, FixedStepMethod] = {
+    "RK4": FixedStepMethod(_rk4_step, 4, 4),
+    "ExplicitEuler": FixedStepMethod(_euler_step, 1, 1),
+    "SymplecticEuler": FixedStepMethod(_symplectic_euler_step, 1, 1),
+}
+"""Fixed-step reference methods by name (registered in :data:`reference.solve.METHODS`)."""
+
+DEFAULT_STEP = 1e-4
+"""Step [s] when none is given: well inside every method's limit on the paper's scenes."""
+
+
+@dataclass(frozen=True)
+class FixedStepRun:
+    """Raw result of :func:`integrate`.
+
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (n_t,)
+        Sample times actually reached [s].
+    states : numpy.ndarray, shape (n_t, d)
+        States at those times.
+    status : Status
+    message : str
+    steps : int
+        Completed steps.
+    rhs_calls : int
+    wall_time_s : float
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    status: Status
+    message: str
+    steps: int
+    rhs_calls: int
+    wall_time_s: float
+
+
+def integrate(f: Rhs, y0: np.ndarray, t_end: float, step: float, method: str, *,
+              sample_at: np.ndarray | None = None, runaway: float = RUNAWAY_DISPLACEMENT_M,
+              timeout: float | None = None) -> FixedStepRun:
+    """Integrate ``y' = f(t, y)`` with a fixed step; the generic core (also used on test systems).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(t, y) -> dy/dt``.
+    y0 : numpy.ndarray, shape (d,)
+        Initial state; for :data:`FIXED_STEP_METHODS` ``"SymplecticEuler"`` it must be (q, v).
+    t_end : float
+        End time [s]; the last step is shortened to land on it.
+    step : float
+        Step size h [s].
+    method : str
+        A key of :data:`FIXED_STEP_METHODS`.
+    sample_at : numpy.ndarray, optional
+        Increasing output times in [0, t_end] starting at 0 [s]; default: every step end.
+    runaway : float
+        Largest plausible |y_k| over the first half of the state (the coordinates); beyond
+        it the run counts as diverged.
+    timeout : float, optional
+        Wall-clock limit [s].
+
+    Returns
+    -------
+    FixedStepRun
+    """
+    scheme = FIXED_STEP_METHODS[method].step
+    y = np.asarray(y0, dtype=float)
+    half = len(y) // 2
+    t, k1 = 0.0, f(0.0, y)
+    rhs_calls = 1
+    n_steps = max(1, int(math.ceil(t_end / step - 1e-9)))
+    every_step = sample_at is None
+    grid = np.asarray(sample_at, dtype=float) if not every_step else None
+    out_t, out_y = [0.0], [y]
+    next_sample = 1
+    status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
+    steps = 0
+    start = time.perf_counter()
+    per_step = FIXED_STEP_METHODS[method].rhs_per_step
+    for k in range(n_steps):
+        h = min(step, t_end - t) if k == n_steps - 1 else step
+        y_new = scheme(f, t, y, h, k1)
+        t_new = t_end if k == n_steps - 1 else (k + 1) * step
+        # One evaluation per step is already counted in k1; the others happen inside the scheme.
+        rhs_calls += per_step - 1
+        if not np.all(np.isfinite(y_new)) or np.max(np.abs(y_new[:half])) > runaway:
+            status = Status.DIVERGED
+            message = (f"non-finite state at t = {t_new:.6g} s" if not np.all(np.isfinite(y_new))
+                       else f"runaway state: |q| > {runaway:g} m at t = {t_new:.6g} s")
+            break
+        k1_new = f(t_new, y_new)
+        rhs_calls += 1
+        steps += 1
+        if every_step:
+            out_t.append(t_new)
+            out_y.append(y_new)
+        else:
+            stop = int(np.searchsorted(grid, t_new, side="right"))
+            if stop > next_sample:
+                ts = grid[next_sample:stop]
+                out_t.extend(ts)
+                out_y.extend(_hermite(t, y, k1, t_new, y_new, k1_new, ts))
+                next_sample = stop
+        t, y, k1 = t_new, y_new, k1_new
+        if timeout is not None and time.perf_counter() - start > timeout:
+            if k < n_steps - 1:
+                status, message = Status.TIMEOUT, f"wall-clock limit {timeout:g} s reached at t = {t:.6g} s"
+            break
+    return FixedStepRun(np.asarray(out_t), np.asarray(out_y), status, message, steps, rhs_calls,
+                        time.perf_counter() - start)
+
+
+def _hermite(t0, y0, f0, t1, y1, f1, ts) -> list[np.ndarray]:
+    """Cubic Hermite interpolant of one step at times ts (t0 < ts <= t1)."""
+    h = t1 - t0
+    s = ((np.asarray(ts) - t0) / h)[:, None]
+    h00 = (1 + 2 * s) * (1 - s) ** 2
+    h10 = s * (1 - s) ** 2
+    h01 = s**2 * (3 - 2 * s)
+    h11 = s**2 * (s - 1)
+    return list(h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1)
+
+
+def solve(system: LumpedSystem, method: str = "RK4", *, step: float | None = None,
+          t_end: float = 60.0, timeout: float | None = None) -> Trajectory:
+    """Integrate the reference ODE with a hand-written fixed-step method.
+
+    Parameters
+    ----------
+    system : LumpedSystem
+    method : {"RK4", "ExplicitEuler", "SymplecticEuler"}
+    step : float, optional
+        Step size [s] (default :data:`DEFAULT_STEP`).
+    t_end : float
+        End time [s].
+    timeout : float, optional
+        Wall-clock limit [s]; reaching it gives ``Status.TIMEOUT``.
+
+    Returns
+    -------
+    Trajectory
+        ``engine="reference"``, sampled on :func:`reference.solve.sample_times`; on divergence
+        the histories up to the last finite step.
+    """
+    # Imported here: reference.solve imports this module to register the methods.
+    from reference.solve import sample_times
+
+    if method not in FIXED_STEP_METHODS:
+        raise MethodError(f"fixed-step method {method!r}: must be one of "
+                          f"{', '.join(FIXED_STEP_METHODS)}")
+    h = DEFAULT_STEP if step is None else step
+    for name, value in (("step", h), ("t_end", t_end)):
+        if not (np.isfinite(value) and value > 0):
+            raise MethodError(f"{name} = {value!r}: must be a finite number > 0 [s]")
+    eq = Equations(system)
+    y0 = np.concatenate([system.q0, system.v0])
+    run = integrate(lambda t, y: rhs(t, y, eq), y0, t_end, h, method,
+                    sample_at=sample_times(t_end), timeout=timeout)
+    n2 = system.n_dof
+    coords, vels = run.states[:, :n2], run.states[:, n2:]
+    status, message = run.status, run.message
+    if status.ok:
+        reason = check_plausible(coords)
+        if reason:
+            status, message = Status.DIVERGED, reason
+    return Trajectory(
+        engine="reference", method=method,
+        settings={"step": h, "t_end": t_end, **({"timeout": timeout} if timeout else {})},
+        times=run.times, coordinates=coords, velocities=vels,
+        member_forces=member_forces(eq, coords, vels), status=status, message=message,
+        stats={"steps": run.steps, "rhs_calls": run.rhs_calls, "jacobians": 0,
+               "rejected_steps": 0},
+        wall_time_s=run.wall_time_s,
+    )
