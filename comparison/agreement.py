@@ -1,0 +1,418 @@
+"""Do two runs of the same scene agree?  Metrics and time histories, against declared tolerances.
+
+Two checks, both against :class:`Tolerances`:
+
+* **metrics** (MODEL.md §8): absolute and relative difference per key; a key with a declared
+  tolerance passes or fails, the times of the maxima are reported only (a flat-topped peak
+  makes its time ill-conditioned; the history tube below judges timing instead);
+* **histories** (rotation angle, every x_i and z_i, every member force): max and RMS error on a
+  common grid, and a *tube* test.  At each grid time t the tested history must lie within the
+  min/max of the other history over ``[t - tube_dt_s, t + tube_dt_s]``, widened by a value
+  tolerance, and the same the other way round.  A peak shifted by a fraction of a step, or
+  sampled at slightly different times, stays inside the tube; a different response does not.
+
+The first run given is the baseline; every other run is compared with it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from comparison.engines import RunOutcome
+from comparison.metrics import METRIC_KEYS, rotation_deg
+
+GRID_FINE_WINDOW_S = 0.2
+"""Length of the finely resampled start of the comparison grid [s] (impact, MODEL.md §8)."""
+GRID_FINE_STEP_S = 5e-5
+"""Grid spacing inside the fine window [s]."""
+GRID_COARSE_STEP_S = 2e-3
+"""Grid spacing after the fine window [s]."""
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Declared agreement tolerances; printed with every verdict.
+
+    The defaults are the project's acceptance bar: 0.05 deg on the max and static rotation and
+    0.5 % on the peak spacer force.
+
+    Attributes
+    ----------
+    rotation_deg : float
+        Metrics ``max_rotation_deg`` and ``static_rotation_deg``: largest |difference| [deg].
+    force_rel : float
+        Metrics ``max_spacer_force_N`` and ``static_max_spacer_force_N``: largest relative
+        difference [-] (of the baseline value).
+    amplitude_rel : float
+        Metrics ``max_vertical_amplitude_m``, ``max_transverse_amplitude_m`` and
+        ``sag_difference_m``: largest relative difference [-].
+    tube_dt_s : float
+        Half width in time of the tube [s].
+    tube_rotation_deg : float
+        Value widening of the rotation tube [deg].
+    tube_position_m : float
+        Value widening of the x_i and z_i tubes [m].
+    tube_force_rel : float
+        Value widening of the member-force tubes, relative to the baseline's peak |force| over
+        all members [-].
+    """
+
+    rotation_deg: float = 0.05
+    force_rel: float = 0.005
+    amplitude_rel: float = 0.005
+    tube_dt_s: float = 1e-3
+    tube_rotation_deg: float = 0.05
+    tube_position_m: float = 1e-3
+    tube_force_rel: float = 0.005
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"tolerance {f.name} = {value!r}: must be a finite number >= 0")
+
+    def metric_tolerance(self, key: str) -> tuple[str, float] | None:
+        """``("abs", tol)`` or ``("rel", tol)`` for a judged metric key, None if only reported."""
+        if key in ("max_rotation_deg", "static_rotation_deg"):
+            return "abs", self.rotation_deg
+        if key in ("max_spacer_force_N", "static_max_spacer_force_N"):
+            return "rel", self.force_rel
+        if key in ("max_vertical_amplitude_m", "max_transverse_amplitude_m", "sag_difference_m"):
+            return "rel", self.amplitude_rel
+        return None
+
+    def describe(self) -> str:
+        """One line listing every tolerance with its unit."""
+        return (f"tolerances: rotation {self.rotation_deg:g} deg, spacer force {self.force_rel:.3%}, "
+                f"amplitudes {self.amplitude_rel:.3%}; tube +-{self.tube_dt_s:g} s in time, "
+                f"+-{self.tube_rotation_deg:g} deg, +-{self.tube_position_m:g} m, "
+                f"+-{self.tube_force_rel:.3%} of peak force in value")
+
+
+@dataclass(frozen=True)
+class Histories:
+    """The compared time histories of one run, time-major.
+
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (n_t,)
+        Strictly increasing [s].
+    rotation_deg : numpy.ndarray, shape (n_t,)
+        Procrustes rotation angle theta [deg] (MODEL.md §8).
+    x, z : numpy.ndarray, shape (n_t, n)
+        Subconductor displacements [m] (project convention, z down).
+    member_forces : numpy.ndarray, shape (n_t, n_members)
+        Axial force per member, tension positive [N].
+    member_labels : tuple of str
+        1-based pair per member, e.g. ``"1-2"``.
+    """
+
+    times: np.ndarray
+    rotation_deg: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    member_forces: np.ndarray
+    member_labels: tuple[str, ...]
+
+    @classmethod
+    def from_outcome(cls, outcome: RunOutcome) -> "Histories":
+        """The histories of a run at the engine's own sample times."""
+        traj, system = outcome.trajectory, outcome.system
+        n = system.n
+        labels = tuple(f"{i + 1}-{j + 1}" for i, j in system.members)
+        return cls(traj.times, rotation_deg(system, traj.coordinates), traj.coordinates[:, :n],
+                   traj.coordinates[:, n:], traj.member_forces, labels)
+
+    def channels(self) -> list[tuple[str, str, np.ndarray]]:
+        """``(name, unit, values (n_t,))`` for every compared quantity, in table order."""
+        n = self.x.shape[1]
+        out = [("rotation", "deg", self.rotation_deg)]
+        out += [(f"x{i + 1}", "m", self.x[:, i]) for i in range(n)]
+        out += [(f"z{i + 1}", "m", self.z[:, i]) for i in range(n)]
+        out += [(f"F{lab}", "N", self.member_forces[:, k]) for k, lab in enumerate(self.member_labels)]
+        return out
+
+
+@dataclass(frozen=True)
+class MetricDiff:
+    """One §8 metric of two runs.
+
+    Attributes
+    ----------
+    key : str
+    baseline, other : float
+        Values in the key's unit.
+    abs_diff : float
+        other - baseline.
+    rel_diff : float
+        abs_diff / |baseline| (NaN if baseline is 0).
+    tolerance : str
+        E.g. ``"abs 0.05"``, ``"rel 0.5%"``, or ``"reported"``.
+    verdict : {"pass", "fail", "info"}
+    """
+
+    key: str
+    baseline: float
+    other: float
+    abs_diff: float
+    rel_diff: float
+    tolerance: str
+    verdict: str
+
+
+@dataclass(frozen=True)
+class HistoryDiff:
+    """One compared time history of two runs.
+
+    Attributes
+    ----------
+    name, unit : str
+        E.g. ``"rotation"``, ``"deg"``; ``"F1-4"``, ``"N"``.
+    max_error, rms_error : float
+        Max and time-weighted RMS of |other - baseline| on the common grid [unit].
+    tube_tolerance : float
+        The value widening of the tube [unit].
+    tube_excess : float
+        Largest distance outside the tube, either direction [unit]; 0 inside.
+    passed : bool
+        ``tube_excess == 0``.
+    """
+
+    name: str
+    unit: str
+    max_error: float
+    rms_error: float
+    tube_tolerance: float
+    tube_excess: float
+    passed: bool
+
+
+@dataclass(frozen=True)
+class PairAgreement:
+    """Verdict of one run against the baseline (same scene).
+
+    Attributes
+    ----------
+    baseline, other : str
+        Labels ``engine:method``.
+    metrics : tuple of MetricDiff
+    histories : tuple of HistoryDiff
+    tolerances : Tolerances
+    """
+
+    baseline: str
+    other: str
+    metrics: tuple[MetricDiff, ...]
+    histories: tuple[HistoryDiff, ...]
+    tolerances: Tolerances
+
+    @property
+    def passed(self) -> bool:
+        """Every judged metric and every history agree."""
+        return (all(m.verdict != "fail" for m in self.metrics)
+                and all(h.passed for h in self.histories))
+
+    def failures(self) -> list[str]:
+        """Names of the failed metrics and histories."""
+        return ([m.key for m in self.metrics if m.verdict == "fail"]
+                + [h.name for h in self.histories if not h.passed])
+
+
+def compare_metrics(baseline: Mapping[str, float], other: Mapping[str, float],
+                    tolerances: Tolerances = Tolerances()) -> tuple[MetricDiff, ...]:
+    """Differences of every §8 metric, judged where a tolerance is declared.
+
+    Parameters
+    ----------
+    baseline, other : mapping
+        Metric key -> value (as :func:`comparison.metrics.compute_metrics` returns).
+    tolerances : Tolerances
+
+    Returns
+    -------
+    tuple of MetricDiff
+        In :data:`METRIC_KEYS` order.  A NaN on either side fails a judged metric.
+    """
+    out = []
+    for key in METRIC_KEYS:
+        a, b = float(baseline[key]), float(other[key])
+        diff = b - a
+        rel = diff / abs(a) if a != 0 else (0.0 if diff == 0 else math.nan)
+        tol = tolerances.metric_tolerance(key)
+        if tol is None:
+            out.append(MetricDiff(key, a, b, diff, rel, "reported", "info"))
+            continue
+        kind, value = tol
+        measured = abs(diff) if kind == "abs" else abs(rel)
+        ok = math.isfinite(measured) and measured <= value
+        text = f"abs {value:g}" if kind == "abs" else f"rel {value:.3%}"
+        out.append(MetricDiff(key, a, b, diff, rel, text, "pass" if ok else "fail"))
+    return tuple(out)
+
+
+def common_grid(t_end: float) -> np.ndarray:
+    """The comparison grid on [0, t_end]: fine over the impact window, coarse after [s]."""
+    fine_end = min(GRID_FINE_WINDOW_S, t_end)
+    fine = np.arange(0.0, fine_end, GRID_FINE_STEP_S)
+    coarse = np.arange(fine_end, t_end, GRID_COARSE_STEP_S)
+    return np.concatenate([fine, coarse, [t_end]])
+
+
+def _window_extrema(times: np.ndarray, values: np.ndarray, lo: np.ndarray,
+                    hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Min and max of the piecewise-linear history over each window [lo_k, hi_k].
+
+    The extremum of a linear interpolant over an interval is at a sample inside it or at an end,
+    so the samples in each window (range queries on a sparse table of doubling spans) and the
+    interpolated ends are enough.
+    """
+    ends = np.stack([np.interp(lo, times, values), np.interp(hi, times, values)])
+    vmin, vmax = ends.min(axis=0), ends.max(axis=0)
+    first = np.searchsorted(times, lo, side="left")
+    stop = np.searchsorted(times, hi, side="right")
+    count = stop - first
+    has = count > 0
+    if not np.any(has):
+        return vmin, vmax
+    level = np.zeros_like(count)
+    level[has] = np.floor(np.log2(count[has])).astype(int)
+    tables_min, tables_max = [values], [values]
+    for k in range(1, int(level.max()) + 1):
+        span = 1 << (k - 1)
+        prev_min, prev_max = tables_min[-1], tables_max[-1]
+        tables_min.append(np.minimum(prev_min[:-span], prev_min[span:]))
+        tables_max.append(np.maximum(prev_max[:-span], prev_max[span:]))
+    for k in np.unique(level[has]):
+        sel = has & (level == k)
+        a, b = first[sel], stop[sel] - (1 << k)
+        vmin[sel] = np.minimum(vmin[sel], np.minimum(tables_min[k][a], tables_min[k][b]))
+        vmax[sel] = np.maximum(vmax[sel], np.maximum(tables_max[k][a], tables_max[k][b]))
+    return vmin, vmax
+
+
+def tube_excess(grid: np.ndarray, t_test: np.ndarray, test: np.ndarray, t_ref: np.ndarray,
+                ref: np.ndarray, dt: float, value_tol: float) -> float:
+    """Largest distance of ``test`` outside the tube around ``ref``, on the grid [unit].
+
+    Parameters
+    ----------
+    grid : numpy.ndarray
+        Times where the tested history is evaluated (linear interpolation) [s].
+    t_test, test, t_ref, ref : numpy.ndarray
+        The two histories at their own sample times.
+    dt : float
+        Tube half width in time [s].
+    value_tol : float
+        Tube widening in value [unit].
+
+    Returns
+    -------
+    float
+        0 if ``test(t)`` lies in ``[min ref - tol, max ref + tol]`` over ``[t - dt, t + dt]`` for
+        every grid time t.
+    """
+    lo, hi = _window_extrema(t_ref, ref, grid - dt, grid + dt)
+    value = np.interp(grid, t_test, test)
+    outside = np.maximum(lo - value_tol - value, value - hi - value_tol)
+    return float(max(outside.max(initial=0.0), 0.0))
+
+
+def _time_weights(grid: np.ndarray) -> np.ndarray:
+    """Trapezoid weights, summing to 1, so the RMS is a time average on the non-uniform grid."""
+    dt = np.diff(grid)
+    w = np.zeros_like(grid)
+    w[:-1] += dt / 2
+    w[1:] += dt / 2
+    return w / w.sum()
+
+
+def compare_histories(baseline: Histories, other: Histories,
+                      tolerances: Tolerances = Tolerances()) -> tuple[HistoryDiff, ...]:
+    """Max/RMS error and the two-way tube test of every channel over the common time range.
+
+    Parameters
+    ----------
+    baseline, other : Histories
+        Runs of the same scene (same number of subconductors and members).
+    tolerances : Tolerances
+
+    Returns
+    -------
+    tuple of HistoryDiff
+        In :meth:`Histories.channels` order.
+    """
+    t_end = min(baseline.times[-1], other.times[-1])
+    grid = common_grid(t_end)
+    weights = _time_weights(grid)
+    peak_force = float(np.max(np.abs(baseline.member_forces), initial=0.0))
+    widen = {"deg": tolerances.tube_rotation_deg, "m": tolerances.tube_position_m,
+             "N": tolerances.tube_force_rel * peak_force}
+    out = []
+    for (name, unit, a), (_, _, b) in zip(baseline.channels(), other.channels(), strict=True):
+        err = np.abs(np.interp(grid, other.times, b) - np.interp(grid, baseline.times, a))
+        tol = widen[unit]
+        if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+            excess = max(
+                tube_excess(grid, other.times, b, baseline.times, a, tolerances.tube_dt_s, tol),
+                tube_excess(grid, baseline.times, a, other.times, b, tolerances.tube_dt_s, tol))
+        else:
+            excess = math.inf
+        out.append(HistoryDiff(name, unit, float(err.max()), float(np.sqrt(weights @ err**2)),
+                               tol, excess, excess == 0.0))
+    return tuple(out)
+
+
+def compare_pair(baseline_label: str, baseline_metrics: Mapping[str, float],
+                 baseline_histories: Histories, other_label: str,
+                 other_metrics: Mapping[str, float], other_histories: Histories,
+                 tolerances: Tolerances = Tolerances()) -> PairAgreement:
+    """Metrics and histories of one run against the baseline run of the same scene."""
+    return PairAgreement(baseline_label, other_label,
+                         compare_metrics(baseline_metrics, other_metrics, tolerances),
+                         compare_histories(baseline_histories, other_histories, tolerances),
+                         tolerances)
+
+
+def compare_outcomes(outcomes: Sequence[RunOutcome],
+                     tolerances: Tolerances = Tolerances()) -> tuple[PairAgreement, ...]:
+    """Every outcome after the first against the first (all of the same scene).
+
+    Raises
+    ------
+    ValueError
+        If fewer than two outcomes are given or their scenes differ.
+    """
+    if len(outcomes) < 2:
+        raise ValueError(f"{len(outcomes)} run(s) given: agreement needs at least two")
+    base = outcomes[0]
+    for o in outcomes[1:]:
+        if o.scene != base.scene:
+            raise ValueError(f"{o.spec.label} ran another scene than {base.spec.label}: "
+                             "agreement compares runs of one scene")
+    h0 = Histories.from_outcome(base)
+    return tuple(compare_pair(base.spec.label, base.metrics, h0, o.spec.label, o.metrics,
+                              Histories.from_outcome(o), tolerances) for o in outcomes[1:])
+
+
+def format_pair(pair: PairAgreement) -> str:
+    """The metric and history tables of one comparison, with tolerances and verdict."""
+    lines = [f"{pair.other} vs {pair.baseline} (baseline)",
+             f"  {'metric':<28} {'baseline':>13} {'other':>13} {'abs diff':>11} {'rel diff':>10}"
+             f"  {'tolerance':<11} verdict"]
+    for m in pair.metrics:
+        lines.append(f"  {m.key:<28} {m.baseline:>13.6g} {m.other:>13.6g} {m.abs_diff:>11.3g} "
+                     f"{m.rel_diff:>10.2e}  {m.tolerance:<11} {m.verdict}")
+    lines.append(f"  {'history':<12} {'unit':<5} {'max error':>11} {'rms error':>11} "
+                 f"{'tube tol':>10} {'outside':>10}  verdict")
+    for h in pair.histories:
+        lines.append(f"  {h.name:<12} {h.unit:<5} {h.max_error:>11.3g} {h.rms_error:>11.3g} "
+                     f"{h.tube_tolerance:>10.3g} {h.tube_excess:>10.3g}  "
+                     f"{'pass' if h.passed else 'fail'}")
+    lines.append("  " + pair.tolerances.describe())
+    verdict = "AGREE" if pair.passed else "DISAGREE (" + ", ".join(pair.failures()) + ")"
+    lines.append(f"  verdict: {verdict}")
+    return "\n".join(lines)

@@ -1,0 +1,337 @@
+"""A directory of finished runs, one record per run, keyed so that a rerun skips finished work.
+
+Layout: ``<root>/<key>.json`` (metrics, status, messages, settings, scene, versions, ...) and
+``<root>/<key>.npz`` (compact time histories).  The key (:func:`run_key`) is a sha256 of the
+canonical JSON of the scene, engine, method, settings and :func:`code_version`, so a changed
+input or changed numerics code is a different key.
+
+Writes are atomic (temporary file in the same directory, then ``os.replace``): the npz first,
+then the JSON, which names the npz's sha256.  A record whose JSON does not parse, has another
+format or key, or whose npz is missing or does not match its hash is treated as missing, and
+the sweep runs it again.
+
+Bytes are deterministic: JSON with sorted keys, npz as a zip with fixed timestamps; only the
+wall times differ between two runs of the same inputs.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.metadata
+import io
+import json
+import math
+import os
+import platform
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from comparison.agreement import Histories
+from comparison.engines import MethodSpec, RunOutcome
+from reference.scene import Scene
+
+RECORD_FORMAT = 1
+"""Version of the record layout; part of the key, so a new layout never reads an old record."""
+
+HISTORY_FULL_WINDOW_S = 0.2
+"""Histories keep every sample up to this time [s]: the force peak comes at 15-55 ms."""
+HISTORY_COARSE_POINTS = 3000
+"""About this many samples are kept after the full-resolution window."""
+
+_CODE_DIRS = ("reference", "multibody")
+_CODE_FILES = ("comparison/engines.py", "comparison/metrics.py", "comparison/store.py")
+"""Sources whose change changes results (numerics, metrics, record layout)."""
+
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+"""Fixed member timestamp, so equal arrays give equal npz bytes."""
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Package version plus a hash of the numerics sources, e.g. ``"0.1.0+3f2a9c1d04b7"``."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    paths = sorted(p for d in _CODE_DIRS for p in (root / d).glob("*.py"))
+    paths += [root / f for f in _CODE_FILES]
+    for path in paths:
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    try:
+        version = importlib.metadata.version("spacer-xcheck")
+    except importlib.metadata.PackageNotFoundError:
+        version = "unknown"
+    return f"{version}+{digest.hexdigest()[:12]}"
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of python, numpy, scipy and exudyn (read from metadata: exudyn is not imported)."""
+    out = {"python": platform.python_version()}
+    for name in ("numpy", "scipy", "exudyn"):
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def canonical_json(obj: Any) -> str:
+    """JSON with sorted keys and no whitespace: equal data, equal text."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def run_key(scene: Scene, spec: MethodSpec) -> str:
+    """sha256 hex of the scene, engine, method, settings, code version and record format."""
+    payload = {"scene": scene.to_dict(), "engine": spec.engine, "method": spec.method,
+               "settings": spec.settings, "code": code_version(), "format": RECORD_FORMAT}
+    return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        # mkstemp creates 0600; a record is as readable as any other file the user writes.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One finished (or failed) run as stored.
+
+    Attributes
+    ----------
+    key : str
+        :func:`run_key` of the scene and spec.
+    scene : dict
+        ``Scene.to_dict()``.
+    engine, method : str
+    settings : dict
+        Settings requested (the spec's), part of the key.
+    effective_settings : dict
+        Settings the engine reports it used (defaults filled in).
+    status : str
+        A :class:`reference.result.Status` value, or ``"error"`` if the run raised (such a
+        record is returned by a sweep but never stored).
+    message, static_message : str
+        Why the run ended; "converged" or why the static solve failed.
+    metrics : dict
+        MODEL.md §8 key -> value (NaN where not available).
+    wall_time_s : float
+        Lumping + integration + static solve [s].
+    solver_stats : dict
+        Steps, right-hand-side calls, ... as the engine reports them.
+    static_coordinates : tuple of float or None
+        Static equilibrium q = (x..., z...) [m].
+    static_x, static_z : tuple of float or None
+        Physical static positions (nominal + z_shift + q) per subconductor [m], z down.
+    nominal_x, nominal_z : tuple of float
+        Nominal positions of the all-iced bundle [m], z down.
+    shed_index : int
+        0-based index of the bare subconductor.
+    versions : dict
+        :func:`package_versions` of the process that ran it.
+    code_version : str
+    histories : Histories or None
+        Compact histories (:func:`compact_histories`); None for an error record.
+    """
+
+    key: str
+    scene: dict
+    engine: str
+    method: str
+    settings: dict
+    effective_settings: dict
+    status: str
+    message: str
+    static_message: str
+    metrics: dict
+    wall_time_s: float
+    solver_stats: dict
+    static_coordinates: tuple | None
+    static_x: tuple | None
+    static_z: tuple | None
+    nominal_x: tuple
+    nominal_z: tuple
+    shed_index: int
+    versions: dict
+    code_version: str
+    histories: Histories | None
+
+    @property
+    def label(self) -> str:
+        """``engine:method``."""
+        return f"{self.engine}:{self.method}"
+
+    @property
+    def ok(self) -> bool:
+        """The run succeeded and its static solve converged."""
+        return self.status == "success" and self.static_message == "converged"
+
+    @property
+    def bundle(self) -> str:
+        return self.scene["bundle"]
+
+    @property
+    def ice_mm(self) -> float:
+        """Radial ice thickness [mm]."""
+        return 1000.0 * self.scene["ice.thickness"]
+
+    def to_json_dict(self) -> dict:
+        """Everything but the histories, JSON-ready."""
+        return {name: getattr(self, name) for name in self.__dataclass_fields__
+                if name != "histories"}
+
+
+def compact_histories(h: Histories, full_window_s: float = HISTORY_FULL_WINDOW_S,
+                      coarse_points: int = HISTORY_COARSE_POINTS) -> Histories:
+    """Every sample up to ``full_window_s``, about ``coarse_points`` evenly strided after.
+
+    The samples of the largest |rotation| and largest |member force| are always kept, so an
+    overlay drawn from the compact histories shows the peaks the metrics report.
+    """
+    t = h.times
+    late = np.flatnonzero(t > full_window_s)
+    keep = [np.flatnonzero(t <= full_window_s)]
+    if late.size:
+        stride = max(1, math.ceil(late.size / coarse_points))
+        keep += [late[::stride], late[-1:]]
+    keep.append([int(np.argmax(np.abs(h.rotation_deg)))])
+    if h.member_forces.size:
+        keep.append([int(np.argmax(np.abs(h.member_forces).max(axis=1)))])
+    idx = np.unique(np.concatenate(keep).astype(int))
+    return Histories(t[idx], h.rotation_deg[idx], h.x[idx], h.z[idx], h.member_forces[idx],
+                     h.member_labels)
+
+
+def _clean(value: Any) -> Any:
+    """Numpy scalars/arrays to plain Python, for JSON."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def record_from_outcome(outcome: RunOutcome, key: str) -> RunRecord:
+    """The record of a run (histories compacted)."""
+    traj, system = outcome.trajectory, outcome.system
+    static_q = outcome.static_coordinates
+    if static_q is not None:
+        px, pz = system.positions(static_q)
+        static = (tuple(_clean(static_q)), tuple(_clean(px)), tuple(_clean(pz)))
+    else:
+        static = (None, None, None)
+    return RunRecord(
+        key=key, scene=outcome.scene.to_dict(), engine=outcome.spec.engine,
+        method=outcome.spec.method, settings=_clean(outcome.spec.settings),
+        effective_settings=_clean(traj.settings), status=traj.status.value,
+        message=traj.message, static_message=outcome.static_message,
+        metrics=_clean(outcome.metrics), wall_time_s=float(outcome.wall_time_s),
+        solver_stats=_clean(traj.stats), static_coordinates=static[0], static_x=static[1],
+        static_z=static[2], nominal_x=tuple(_clean(system.nominal_x)),
+        nominal_z=tuple(_clean(system.nominal_z)), shed_index=int(system.shed_index),
+        versions=package_versions(), code_version=code_version(),
+        histories=compact_histories(Histories.from_outcome(outcome)))
+
+
+def _npz_bytes(h: Histories) -> bytes:
+    arrays = {"times": h.times, "rotation_deg": h.rotation_deg, "x": h.x, "z": h.z,
+              "member_forces": h.member_forces,
+              "member_labels": np.array(h.member_labels, dtype="U16")}
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, arr in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w") as f:
+                np.lib.format.write_array(f, np.ascontiguousarray(arr), allow_pickle=False)
+    return buf.getvalue()
+
+
+def _histories_from_npz(data: bytes) -> Histories:
+    with np.load(io.BytesIO(data), allow_pickle=False) as z:
+        return Histories(z["times"], z["rotation_deg"], z["x"], z["z"], z["member_forces"],
+                         tuple(str(s) for s in z["member_labels"]))
+
+
+class Store:
+    """The run records under one directory (created on first write).
+
+    Parameters
+    ----------
+    root : path-like
+    """
+
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+
+    def _json_path(self, key: str) -> Path:
+        return self.root / f"{key}.json"
+
+    def _npz_path(self, key: str) -> Path:
+        return self.root / f"{key}.npz"
+
+    def get(self, key: str) -> RunRecord | None:
+        """The record stored under ``key``, or None if missing, unreadable or inconsistent."""
+        try:
+            meta = json.loads(self._json_path(key).read_text(encoding="utf-8"))
+            if meta.get("format") != RECORD_FORMAT or meta.get("record", {}).get("key") != key:
+                return None
+            data = self._npz_path(key).read_bytes()
+            if hashlib.sha256(data).hexdigest() != meta["histories_sha256"]:
+                return None
+            fields = meta["record"]
+            for name in ("static_coordinates", "static_x", "static_z", "nominal_x", "nominal_z"):
+                if fields[name] is not None:
+                    fields[name] = tuple(fields[name])
+            return RunRecord(**fields, histories=_histories_from_npz(data))
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError):
+            # A half-written or foreign file is as good as no file: the run is done again.
+            return None
+
+    def __contains__(self, key: str) -> bool:
+        return self.get(key) is not None
+
+    def put(self, record: RunRecord) -> None:
+        """Store a record atomically (npz first, then the JSON that vouches for it).
+
+        Raises
+        ------
+        ValueError
+            For an error record (no histories): a run that raised is retried, never cached.
+        """
+        if record.histories is None:
+            raise ValueError(f"record {record.key[:12]} ({record.label}) has no histories; "
+                             "only finished runs are stored")
+        self.root.mkdir(parents=True, exist_ok=True)
+        data = _npz_bytes(record.histories)
+        write_atomic(self._npz_path(record.key), data)
+        meta = {"format": RECORD_FORMAT, "histories_sha256": hashlib.sha256(data).hexdigest(),
+                "record": record.to_json_dict()}
+        text = json.dumps(meta, sort_keys=True, indent=1, allow_nan=True) + "\n"
+        write_atomic(self._json_path(record.key), text.encode("utf-8"))
+
+    def keys(self) -> Iterator[str]:
+        """Keys of the JSON files present (valid or not), sorted."""
+        if not self.root.is_dir():
+            return iter(())
+        return iter(sorted(p.stem for p in self.root.glob("*.json")))

@@ -1,0 +1,190 @@
+"""Run scenes x method specs on an executor, storing each run as it finishes.
+
+Library entry point for every batch of runs (reproduce, work-precision, stability)::
+
+    from comparison.store import Store
+    from comparison.sweep import run_sweep, plan
+
+    tasks = plan(scenes, [MethodSpec("reference", "LSODA"), MethodSpec("multibody", "DOPRI5")])
+    result = run_sweep(tasks, Store("out/store"), workers=2)
+    for record in result.records:          # one RunRecord per task, in task order
+        ...
+
+A task whose key is already in the store is not run again.  Runs go to a
+``concurrent.futures`` executor: a ``ProcessPoolExecutor`` by default, or any
+``Executor`` passed in (a ``ThreadPoolExecutor``, a Dask client's
+``get_executor()``...), or none at all with ``workers=1`` (in-process, in order).
+A run that raises becomes an ``"error"`` record with the exception text; the batch goes on and
+the run is retried next time (error records are never stored).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Callable, Iterable, Sequence
+
+from tqdm import tqdm
+
+from comparison.engines import MethodSpec, run
+from comparison.metrics import METRIC_KEYS
+from comparison.store import (RunRecord, Store, code_version, package_versions,
+                              record_from_outcome, run_key)
+from reference.lumping import lump
+from reference.scene import Scene
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run to do: a scene, a method spec and the store key of the pair.
+
+    The scene travels as its plain dict (``Scene.to_dict()``) so that a task pickles for any
+    executor; :attr:`scene` rebuilds (and revalidates) it.
+    """
+
+    scene_dict: dict
+    spec: MethodSpec
+    key: str
+
+    @property
+    def scene(self) -> Scene:
+        return scene_from_dict(self.scene_dict)
+
+
+def scene_from_dict(data: dict) -> Scene:
+    """Inverse of ``Scene.to_dict()``."""
+    return Scene(data["bundle"], {k: v for k, v in data.items() if k != "bundle"})
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a sweep returned.
+
+    Attributes
+    ----------
+    records : tuple of RunRecord
+        One per task, in task order (cached, newly run, or ``"error"`` records).
+    n_cached : int
+        Tasks found in the store (no solver work).
+    n_run : int
+        Tasks run now.
+    wall_time_s : float
+        Wall time of the whole sweep [s].
+    """
+
+    records: tuple[RunRecord, ...]
+    n_cached: int
+    n_run: int
+    wall_time_s: float
+
+    @property
+    def failed(self) -> tuple[RunRecord, ...]:
+        """Records of runs that failed, raised, or whose static solve failed."""
+        return tuple(r for r in self.records if not r.ok)
+
+
+def plan(scenes: Iterable[Scene], specs: Sequence[MethodSpec]) -> list[Task]:
+    """Every scene with every spec (scene-major order), each with its store key."""
+    return [Task(scene.to_dict(), spec, run_key(scene, spec)) for scene in scenes for spec in specs]
+
+
+def run_task(task: Task) -> RunRecord:
+    """Run one task and return its record; the default worker (top level, so it pickles).
+
+    An exception inside the run becomes an ``"error"`` record instead of ending the sweep.
+    """
+    try:
+        return record_from_outcome(run(task.scene, task.spec), task.key)
+    except Exception as exc:  # noqa: BLE001 - one broken run must not end the batch
+        return error_record(task, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
+
+
+def error_record(task: Task, message: str) -> RunRecord:
+    """A record for a run that raised: NaN metrics, no histories."""
+    system = lump(task.scene)
+    return RunRecord(
+        key=task.key, scene=dict(task.scene_dict), engine=task.spec.engine,
+        method=task.spec.method, settings=dict(task.spec.settings), effective_settings={},
+        status="error", message=message, static_message="not attempted: run raised",
+        metrics={k: float("nan") for k in METRIC_KEYS}, wall_time_s=float("nan"),
+        solver_stats={}, static_coordinates=None, static_x=None, static_z=None,
+        nominal_x=tuple(float(v) for v in system.nominal_x),
+        nominal_z=tuple(float(v) for v in system.nominal_z), shed_index=int(system.shed_index),
+        versions=package_versions(), code_version=code_version(), histories=None)
+
+
+def _progress_bar(total: int, progress: bool | None) -> tqdm:
+    # Auto mode: a bar only for a person watching a terminal, never in logs or pipes.
+    enabled = sys.stderr.isatty() if progress is None else progress
+    return tqdm(total=total, disable=not enabled, file=sys.stderr, unit="run", leave=False,
+                dynamic_ncols=True)
+
+
+def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None = None,
+              workers: int | None = None, progress: bool | None = None,
+              worker: Callable[[Task], RunRecord] = run_task) -> SweepResult:
+    """Run the tasks not yet in the store, storing each record as it finishes.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        From :func:`plan`; duplicates (same key) are run once.
+    store : Store
+    executor : concurrent.futures.Executor, optional
+        Where runs go; not shut down here.  Default: a ``ProcessPoolExecutor`` of ``workers``
+        processes, or in-process when ``workers == 1``.
+    workers : int, optional
+        Processes of the default executor (default: the executor's own default, the CPU count).
+    progress : bool, optional
+        Show a tqdm bar on stderr, one tick per finished run; default: only if stderr is a TTY.
+    worker : callable
+        ``worker(task) -> RunRecord``; must be a picklable top-level function for process
+        executors.
+
+    Returns
+    -------
+    SweepResult
+    """
+    start = time.perf_counter()
+    found: dict[str, RunRecord] = {}
+    pending: dict[str, Task] = {}
+    for task in tasks:
+        if task.key in found or task.key in pending:
+            continue
+        record = store.get(task.key)
+        if record is not None:
+            found[task.key] = record
+        else:
+            pending[task.key] = task
+    n_cached = len(found)
+
+    def finish(record: RunRecord) -> None:
+        if record.status != "error":
+            store.put(record)
+        found[record.key] = record
+        bar.update(1)
+
+    with _progress_bar(len(pending), progress) as bar:
+        if pending and executor is None and workers == 1:
+            for task in pending.values():
+                finish(worker(task))
+        elif pending:
+            own = executor is None
+            pool = ProcessPoolExecutor(max_workers=workers) if own else executor
+            try:
+                futures = {pool.submit(worker, task): task for task in pending.values()}
+                for future in as_completed(futures):
+                    try:
+                        record = future.result()
+                    except Exception as exc:  # noqa: BLE001 - e.g. a worker process that died
+                        record = error_record(futures[future], f"{type(exc).__name__}: {exc}")
+                    finish(record)
+            finally:
+                if own:
+                    pool.shutdown(cancel_futures=True)
+    return SweepResult(tuple(found[t.key] for t in tasks), n_cached, len(pending),
+                       time.perf_counter() - start)
+
