@@ -9,7 +9,7 @@ Methods (:data:`METHODS`) keep Exudyn's spellings.  Fixed-step methods take ``st
 adaptive ones (DOPRI5, ODE23) take ``rtol``/``atol``.  The default, DOPRI5 at
 rtol = atol = 1e-10 with a 0.1 s maximum step, is reference grade.  Because sensors sample at
 step ends only and the impact force peak comes 15-55 ms after release, adaptive runs start
-with a short fine phase (the first 0.2 s at a maximum step of 5e-5 s) and then continue from
+with a short fine phase (the first 0.2 s at a maximum step of 1e-4 s) and then continue from
 where it ended (``updateInitialValues=True``, ``startTime`` set, sensor data appended); the
 phase boundary, recorded twice, is kept once.
 
@@ -62,8 +62,11 @@ MAX_STEP = 0.1
 """Maximum step of adaptive methods after the fine phase [s]."""
 FINE_PHASE_END = 0.2
 """End of the fine first phase of adaptive runs [s]: covers the impact peak (15-55 ms)."""
-FINE_MAX_STEP = 5e-5
-"""Maximum step in the fine phase [s]."""
+FINE_MAX_STEP = 1e-4
+"""Maximum step in the fine phase [s].  Measured on the 18 paper scenes (twin/triple/quad,
+10-60 mm) against a 1e-5 fine phase: 1e-4 moves the peak member force by at most 4.4e-5
+(relative) and the max rotation by 3e-5 deg; 5e-5 costs 1.4x more time for 1.8e-5; 2e-4
+gives 2e-4 and 5e-4 about 1e-3 of the peak."""
 
 
 class MethodError(ValueError):
@@ -119,6 +122,9 @@ def _settings(method: str, kind: str, rtol: float, atol: float,
     ti = ss.timeIntegration
     ti.verboseMode = 0
     ti.solverType = getattr(exu.DynamicSolverType, method)
+    # Explicit solvers would evaluate the right-hand side once more per step only to store
+    # accelerations, which no output here uses: off (checked bit-identical, ~12 % faster).
+    ti.explicit.computeEndOfStepAccelerations = False
     if kind == "adaptive":
         ti.automaticStepSize = True
         ti.relativeTolerance = rtol
