@@ -56,7 +56,6 @@ through ``m.IfThenElse`` (whose branches must be symbolic values, hence ``m.Real
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -419,18 +418,15 @@ def _add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium, m, ke
     # ObjectConnectorCartesianSpringDamper, marker 0 on the ground at the node's reference
     # position, marker 1 on the node: the "displacement" Exudyn hands the user function is then
     # the node's displacement from its cable's equilibrium.  stiffness/damping hold the
-    # small-displacement linearisation (what the built-in law would use without a user
-    # function); the user function replaces that law by the full one.
+    # small-displacement linearisation (c_x, the closed-form k_z0, d_1: what the built-in law
+    # would use without a user function); the user function replaces that law by the full one.
     ties, functions = [], []
     for i, node in enumerate(nodes):
         law = cable_law(system, i)
-        k_z = float(system.cable_poly[i, 0]) if law.poly is not None else float(
-            system.cable_tables[i].coefficients[
-                np.searchsorted(system.cable_tables[i].knots, 0.0, side="right") - 1, 1])
         tie = mbs.CreateCartesianSpringDamper(
             itemNumbers=[ground, node],
             localPosition0=[float(equilibrium[i, 0]), float(equilibrium[i, 1]), 0.0],
-            stiffness=[law.transverse_stiffness, k_z, 0.0],
+            stiffness=[law.transverse_stiffness, float(system.small_load_stiffness[i]), 0.0],
             damping=[law.structural_damping, law.structural_damping, 0.0],
             show=False)
         functions.append(_attach(mbs, tie, _cable_user_function(m, law), m, keep_alive))
