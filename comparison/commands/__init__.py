@@ -1,5 +1,5 @@
 """The CLI's commands, one module each with ``register(subparsers)``."""
 
-from comparison.commands import explain, simulate
+from comparison.commands import compare, explain, simulate
 
-COMMANDS = (simulate, explain)
+COMMANDS = (simulate, explain, compare)
