@@ -73,3 +73,13 @@ def test_scenario_file_and_module_entry_point(tmp_path):
     assert done.returncode == 0, done.stderr
     record = json.loads(done.stdout)
     assert record["bundle"] == "triple" and record["ice.thickness"] == 0.02
+
+
+def test_missing_exudyn_is_bad_input_not_a_traceback():
+    code = ("import sys; sys.modules['exudyn'] = None\n"  # makes 'import exudyn' fail
+            "from comparison.cli import main\n"
+            "sys.exit(main(['simulate', '--bundle', 'quad', '--engine', 'multibody', '--t-end', '1']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert "needs exudyn" in done.stderr and "Traceback" not in done.stderr
+    assert done.stderr.count("\n") == 1
