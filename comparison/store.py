@@ -41,8 +41,9 @@ RECORD_FORMAT = 1
 
 HISTORY_FULL_WINDOW_S = 0.2
 """Histories keep every sample up to this time [s]: the force peak comes at 15-55 ms."""
-HISTORY_COARSE_POINTS = 3000
-"""About this many samples are kept after the full-resolution window."""
+HISTORY_COARSE_STEP_S = 0.01
+"""Sample spacing of the stored histories after the full-resolution window [s] (6000 samples
+for the default 60 s run; the cable modes are 0.1-0.4 Hz)."""
 
 _CODE_DIRS = ("reference", "multibody")
 _CODE_FILES = ("comparison/engines.py", "comparison/metrics.py", "comparison/store.py")
@@ -200,24 +201,32 @@ class RunRecord:
 
 
 def compact_histories(h: Histories, full_window_s: float = HISTORY_FULL_WINDOW_S,
-                      coarse_points: int = HISTORY_COARSE_POINTS) -> Histories:
-    """Every sample up to ``full_window_s``, about ``coarse_points`` evenly strided after.
+                      coarse_step_s: float = HISTORY_COARSE_STEP_S) -> Histories:
+    """Every sample up to ``full_window_s``; after it, linear interpolation on a fixed grid.
 
-    The samples of the largest |rotation| and largest |member force| are always kept, so an
-    overlay drawn from the compact histories shows the peaks the metrics report.
+    The late grid ``full_window_s + k coarse_step_s`` (and the last sample time) depends on the
+    run's end time only, so two engines' compact histories of the same scene share their late
+    sample times and a comparison of them sees the engines, not the downsampling.
     """
     t = h.times
-    late = np.flatnonzero(t > full_window_s)
-    keep = [np.flatnonzero(t <= full_window_s)]
-    if late.size:
-        stride = max(1, math.ceil(late.size / coarse_points))
-        keep += [late[::stride], late[-1:]]
-    keep.append([int(np.argmax(np.abs(h.rotation_deg)))])
-    if h.member_forces.size:
-        keep.append([int(np.argmax(np.abs(h.member_forces).max(axis=1)))])
-    idx = np.unique(np.concatenate(keep).astype(int))
-    return Histories(t[idx], h.rotation_deg[idx], h.x[idx], h.z[idx], h.member_forces[idx],
-                     h.member_labels)
+    early = t <= full_window_s
+    t_last = float(t[-1])
+    late = np.empty(0)
+    if t_last > full_window_s:
+        count = math.ceil((t_last - full_window_s) / coarse_step_s)
+        late = full_window_s + coarse_step_s * np.arange(1, count + 1)
+        late = np.append(late[late < t_last], t_last)
+    times = np.concatenate([t[early], late])
+
+    def resample(values: np.ndarray) -> np.ndarray:
+        if values.ndim == 1:
+            return np.concatenate([values[early], np.interp(late, t, values)])
+        cols = [np.interp(late, t, values[:, k]) for k in range(values.shape[1])]
+        tail = np.stack(cols, axis=1) if cols else np.empty((late.size, 0))
+        return np.concatenate([values[early], tail])
+
+    return Histories(times, resample(h.rotation_deg), resample(h.x), resample(h.z),
+                     resample(h.member_forces), h.member_labels)
 
 
 def _clean(value: Any) -> Any:
