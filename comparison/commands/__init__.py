@@ -1,5 +1,5 @@
 """The CLI's commands, one module each with ``register(subparsers)``."""
 
-from comparison.commands import compare, explain, simulate
+from comparison.commands import compare, explain, reproduce, simulate
 
-COMMANDS = (simulate, explain, compare)
+COMMANDS = (simulate, explain, compare, reproduce)
