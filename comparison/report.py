@@ -218,9 +218,11 @@ class SceneAgreement:
 
     @property
     def verdict(self) -> str:
-        """"agree", "disagree" or "run failed"."""
+        """"agree", "disagree", "run failed" or "single run" (nothing to compare)."""
         if self.failed:
             return "run failed"
+        if not self.pairs:
+            return "single run"
         return "agree" if all(p.passed for p in self.pairs) else "disagree"
 
 

@@ -167,4 +167,4 @@ def main(args: argparse.Namespace) -> int:
             sys.stderr.write(f"spacer-xcheck reproduce: {r.label} {r.bundle} {r.ice_mm:g} mm "
                              f"failed: {r.message.splitlines()[0]}; static: {r.static_message}\n")
         return EXIT_SOLVER_FAILURE
-    return EXIT_OK if all(s.verdict == "agree" for s in scene_agreements) else EXIT_DISAGREE
+    return EXIT_DISAGREE if any(s.verdict == "disagree" for s in scene_agreements) else EXIT_OK
