@@ -1,5 +1,6 @@
 """The CLI's commands, one module each with ``register(subparsers)``."""
 
-from comparison.commands import compare, explain, reproduce, simulate
+from comparison.commands import (compare, explain, reproduce, simulate, stability,
+                                 work_precision)
 
-COMMANDS = (simulate, explain, compare, reproduce)
+COMMANDS = (simulate, explain, compare, reproduce, work_precision, stability)

@@ -1,0 +1,55 @@
+"""``spacer-xcheck stability``: step size x ice thickness map of the fixed-step methods."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from reference.scene import BUNDLES
+
+from comparison.errors import EXIT_OK, ArgumentError
+from comparison.store import Store
+
+
+def register(sub) -> None:
+    """Add the command to the CLI."""
+    p = sub.add_parser("stability", help="stability map of the fixed-step methods",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("--bundle", choices=tuple(BUNDLES), required=True, help="bundle preset")
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--t-end", type=float, help="end time of every run [s] (default 1; quick 0.3)")
+    p.add_argument("--tol", type=float, default=0.01,
+                   help="relative error of an 'accurate' run (default 0.01)")
+    p.add_argument("--timeout", type=float, default=60.0, help="wall-clock limit per run [s]")
+    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    p.add_argument("--quick", action="store_true",
+                   help="3 steps x 2 thicknesses, t_end 0.3 s (for tests)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the map, write stability.csv, stability_runs.csv, the map and the summary."""
+    from comparison.plots_studies import plot_stability
+    from comparison.stability import (DEFAULT_ICE_MM, DEFAULT_STEPS, DEFAULT_T_END,
+                                      run_stability, summary_markdown, write_csv)
+
+    for name in ("t_end", "tol", "timeout"):
+        value = getattr(args, name)
+        if value is not None and not (0 < value < float("inf")):
+            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    if args.quick:
+        steps, ice, t_end = (1e-4, 3e-3, 1e-1), (20.0, 60.0), args.t_end or 0.3
+    else:
+        steps, ice, t_end = DEFAULT_STEPS, DEFAULT_ICE_MM, args.t_end or DEFAULT_T_END
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = run_stability(args.bundle, steps=steps, ice_mm=ice, t_end=t_end, tol=args.tol,
+                           timeout=args.timeout, store=Store(out / "store"), workers=args.workers)
+    write_csv(result, out / "stability.csv", out / "stability_runs.csv")
+    plot_stability(result, out / f"stability_{args.bundle}.png")
+    text = summary_markdown(result)
+    (out / f"stability_{args.bundle}.md").write_text(text, encoding="utf-8")
+    print(text)
+    print(f"wrote {out / 'stability.csv'}, {out / 'stability_runs.csv'}, "
+          f"{out / f'stability_{args.bundle}.png'}, {out / f'stability_{args.bundle}.md'}")
+    return EXIT_OK

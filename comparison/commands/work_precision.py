@@ -1,0 +1,54 @@
+"""``spacer-xcheck work-precision``: error against wall time for every method of both engines."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from comparison.commands.common import add_scene_arguments, scene_from_args
+from comparison.errors import EXIT_OK, ArgumentError
+from comparison.store import Store
+
+
+def register(sub) -> None:
+    """Add the command to the CLI."""
+    p = sub.add_parser("work-precision", help="work-precision study of one scene",
+                       description=__doc__.splitlines()[0])
+    add_scene_arguments(p)
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--t-end", type=float, default=60.0, help="end time of every run [s] (default 60)")
+    p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
+    p.add_argument("--timeout", type=float, default=20.0, help="wall-clock limit per run [s]")
+    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    p.add_argument("--quick", action="store_true",
+                   help="2 points per method, t_end 1 s, 1 timing (for tests)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the study, write work_precision.csv, the chart and the summary."""
+    from comparison.plots_studies import plot_work_precision
+    from comparison.workprecision import run_work_precision, summary_markdown, write_csv
+
+    scene = scene_from_args(args)
+    for name in ("t_end", "timeout"):
+        value = getattr(args, name)
+        if not (value > 0 and value < float("inf")):
+            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    if args.timings < 1:
+        raise ArgumentError(f"--timings = {args.timings}: must be >= 1")
+    t_end, timings = (min(args.t_end, 1.0), 1) if args.quick else (args.t_end, args.timings)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = run_work_precision(scene, t_end=t_end, quick=args.quick, n_timings=timings,
+                                timeout=args.timeout, store=Store(out / "store"),
+                                workers=args.workers)
+    stem = f"{scene.bundle}_{scene['ice.thickness'] * 1000:g}mm"
+    write_csv(result, out / "work_precision.csv")
+    plot_work_precision(result, out / f"work_precision_{stem}.png")
+    text = summary_markdown(result)
+    (out / f"work_precision_{stem}.md").write_text(text, encoding="utf-8")
+    print(text)
+    print(f"wrote {out / 'work_precision.csv'}, {out / f'work_precision_{stem}.png'}, "
+          f"{out / f'work_precision_{stem}.md'}")
+    return EXIT_OK

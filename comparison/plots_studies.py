@@ -1,0 +1,142 @@
+"""Figures of the work-precision and stability studies (matplotlib, Agg backend, files only).
+
+Kept apart from :mod:`comparison.plots` (the reproduction's figures) so the two can change
+independently; both are the only places that import matplotlib.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no display on a build machine or in a worker
+
+import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
+import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.transforms import blended_transform_factory  # noqa: E402
+
+from comparison.stability import CLASS_COLORS, RunClass, StabilityResult  # noqa: E402
+from comparison.workprecision import ERROR_MEASURES, WorkPrecisionResult  # noqa: E402
+
+DPI = 120
+ERROR_FLOOR = 1e-14
+"""Errors below this [-] (round-off agreement) are drawn at it, so log axes can show them."""
+_MARKERS = "osD^v<>phX*"
+_VARIANT_STYLE = {"": "-", "analytic": "-", "symbolic": "-", "fd": "--", "python": "--"}
+
+
+def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
+    """Error (x, log) against wall time (y, log): one row per error measure, one column per engine.
+
+    One line per method variant (solid: analytic Jacobian / symbolic user functions, dashed:
+    finite differences / Python user functions).  Failed or timed-out points are red crosses
+    on the right edge of their panel at the time they used, since they have no error.
+    """
+    measures = list(ERROR_MEASURES)
+    engines = ("reference", "multibody")
+    fig, axes = plt.subplots(len(measures), 2, figsize=(15, 4.3 * len(measures)), sharey=True,
+                             squeeze=False)
+    methods = {e: list(dict.fromkeys(p.line.method for p in result.points if p.line.engine == e))
+               for e in engines}
+    colors = plt.get_cmap("tab10").colors
+    for row, measure in enumerate(measures):
+        for col, engine in enumerate(engines):
+            ax = axes[row][col]
+            edge = blended_transform_factory(ax.transAxes, ax.transData)
+            n_failed = 0
+            lines = dict.fromkeys(p.line for p in result.points if p.line.engine == engine)
+            for line in lines:
+                pts = sorted((p for p in result.points if p.line == line), key=lambda p: p.value)
+                k = methods[engine].index(line.method)
+                style = dict(color=colors[k % len(colors)], marker=_MARKERS[k % len(_MARKERS)],
+                             linestyle=_VARIANT_STYLE[line.variant])
+                good = [p for p in pts if p.ok and math.isfinite(p.errors[measure])]
+                ax.plot([max(p.errors[measure], ERROR_FLOOR) for p in good],
+                        [p.time_s for p in good], label=line.label, markersize=5, **style)
+                for p in pts:
+                    if not p.ok and math.isfinite(p.time_s):
+                        ax.plot(1.0, p.time_s, "x", color="red", markersize=8, mew=2,
+                                transform=edge, clip_on=False)
+                        n_failed += 1
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.set_xlabel(f"relative error of {ERROR_MEASURES[measure]} [-]")
+            if col == 0:
+                ax.set_ylabel("wall time, min of runs [s]")
+            ax.set_title(f"{engine} engine: {ERROR_MEASURES[measure]}"
+                         + (f"  ({n_failed} failed: red x at right edge)" if n_failed else ""),
+                         fontsize=10)
+            if row == 0:
+                handles, labels = ax.get_legend_handles_labels()
+                handles.append(Line2D([], [], color="red", marker="x", linestyle="none", mew=2))
+                labels.append("failed / timed out (no error)")
+                ax.legend(handles, labels, fontsize=7, ncol=2, loc="upper right")
+    sc = result.scene
+    fig.suptitle(f"Work-precision, {sc.bundle} bundle, {sc['ice.thickness'] * 1000:g} mm ice, "
+                 f"t_end = {result.t_end:g} s (reference {result.reference.record.label} "
+                 f"rtol 1e-12; errors < {ERROR_FLOOR:g} drawn at {ERROR_FLOOR:g})", fontsize=12)
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def plot_stability(result: StabilityResult, path: str | Path) -> None:
+    """Class map per method (step size x ice thickness) with the predicted limits drawn on it.
+
+    Cells: run classes (:data:`comparison.stability.CLASS_COLORS`).  Black solid line: the
+    step limit predicted from the eigenvalues at the stiffest instant; dashed: at the end state.
+    """
+    methods = list(result.methods)
+    ncol = 4
+    nrow = math.ceil(len(methods) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow + 0.8), squeeze=False,
+                             sharex=True, sharey=True)
+    steps = np.array(sorted(result.steps))
+    ice = np.array(sorted(result.ice_mm))
+    # Cell edges halfway (in log step / linear ice) between grid points.
+    ls = np.log10(steps)
+    sx = 10 ** np.concatenate([[ls[0] - (ls[1] - ls[0]) / 2], (ls[1:] + ls[:-1]) / 2,
+                               [ls[-1] + (ls[-1] - ls[-2]) / 2]]) if len(ls) > 1 else \
+        np.array([steps[0] / 2, steps[0] * 2])
+    di = (ice[1] - ice[0]) if len(ice) > 1 else 10.0
+    iy = np.concatenate([[ice[0] - di / 2], (ice[1:] + ice[:-1]) / 2, [ice[-1] + di / 2]])
+    for k, (engine, method) in enumerate(methods):
+        ax = axes[k // ncol][k % ncol]
+        for run in result.runs:
+            if (run.engine, run.method) != (engine, method):
+                continue
+            i, j = int(np.searchsorted(steps, run.step)), int(np.searchsorted(ice, run.ice_mm))
+            ax.fill_between([sx[i], sx[i + 1]], iy[j], iy[j + 1],
+                            color=CLASS_COLORS[run.run_class], linewidth=0)
+        lims = sorted((lim for lim in result.limits if (lim.engine, lim.method) == (engine, method)),
+                      key=lambda lim: lim.ice_mm)
+        ys = [lim.ice_mm for lim in lims]
+        for attr, style in (("predicted_peak", "-"), ("predicted_end", "--")):
+            xs = [getattr(lim, attr) for lim in lims]
+            if all(math.isfinite(x) and x > 0 for x in xs):
+                ax.plot(xs, ys, style, color="black", linewidth=1.8, marker="|", markersize=8)
+        ax.set_xscale("log")
+        ax.set_xlim(sx[0], sx[-1])
+        ax.set_ylim(iy[0], iy[-1])
+        ax.set_title(f"{engine}:{method}", fontsize=10)
+        if k % ncol == 0:
+            ax.set_ylabel("ice thickness [mm]")
+        if k // ncol == nrow - 1 or k + ncol >= len(methods):
+            ax.set_xlabel("step size h [s]")
+            ax.tick_params(labelbottom=True)
+    for k in range(len(methods), nrow * ncol):
+        axes[k // ncol][k % ncol].axis("off")
+    handles = [Patch(color=CLASS_COLORS[c], label=c.value) for c in CLASS_COLORS]
+    handles += [Line2D([], [], color="black", linestyle="-", label="predicted limit (stiffest instant)"),
+                Line2D([], [], color="black", linestyle="--", label="predicted limit (end state)")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=9, frameon=False)
+    fig.suptitle(f"Fixed-step stability map, {result.bundle} bundle, t_end = {result.t_end:g} s, "
+                 f"accurate = within {result.tol * 100:g} % of the converged reference", fontsize=12)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.96))
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)

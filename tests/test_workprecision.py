@@ -1,0 +1,76 @@
+"""Work-precision: error measures, NaN handling of failed points, outputs."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from comparison.store import Store
+from comparison.workprecision import (Line, relative_errors, relative_rms_error,
+                                      run_work_precision, summary_markdown, write_csv)
+from reference.scene import preset
+
+
+def test_rms_error_measures():
+    t = np.linspace(0.0, 2.0, 201)
+    q = np.column_stack([np.sin(t), np.cos(t)])
+    v = np.column_stack([np.cos(t), -np.sin(t)])
+    assert relative_rms_error(t, q, t, q, v) == pytest.approx(0.0, abs=1e-15)
+    # Coarse samples of the same function: Hermite resampling keeps the error small.
+    tc = t[::20]
+    assert relative_rms_error(t, q, tc, q[::20], v[::20]) < 1e-4
+    # A constant relative offset of 1 % gives 1 %.
+    assert relative_rms_error(t, q, t, 1.01 * q, 1.01 * v) == pytest.approx(0.01, rel=1e-9)
+    # A run that stops early or is not finite has no error.
+    assert math.isnan(relative_rms_error(t, q, t[:100], q[:100], v[:100]))
+    bad = q.copy()
+    bad[5] = np.nan
+    assert math.isnan(relative_rms_error(t, q, t, bad, v))
+
+
+def test_relative_errors_nan_for_missing():
+    ref = {"max_spacer_force_N": 100.0, "max_rotation_deg": 50.0, "static_rotation_deg": 40.0}
+    errs = relative_errors({"max_spacer_force_N": 101.0, "max_rotation_deg": 49.0,
+                            "static_rotation_deg": float("nan"), "rms_state_error_rel": 0.5}, ref)
+    assert errs["peak_force"] == pytest.approx(0.01)
+    assert errs["max_rotation"] == pytest.approx(0.02)
+    assert math.isnan(errs["static_rotation"]) and errs["rms_state"] == 0.5
+
+
+def test_small_study_keeps_failed_points(tmp_path):
+    lines = [Line("reference", "LSODA", "analytic", "rtol", (1e-4, 1e-7)),
+             Line("reference", "ExplicitEuler", "", "step", (1e-4, 0.05))]
+    scene = preset("quad").with_({"ice.thickness": 0.04})
+    result = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=30,
+                                store=Store(tmp_path / "store"), workers=1, progress=False)
+    assert len(result.points) == 4
+    failed = [p for p in result.points if not p.ok]
+    assert len(failed) == 1 and failed[0].status == "diverged" and failed[0].value == 0.05
+    assert all(math.isnan(e) for e in failed[0].errors.values())
+    good = [p for p in result.points if p.ok]
+    assert all(p.n_timed >= 1 and p.time_s > 0 and p.stats["steps"] > 0 for p in good)
+    lsoda = sorted((p for p in good if p.line.method == "LSODA"), key=lambda p: -p.value)
+    assert lsoda[1].errors["peak_force"] < lsoda[0].errors["peak_force"]
+    assert result.convergence_ratio("peak_force") < 0.1
+    assert result.cheapest("reference", 1e-2) is not None
+    write_csv(result, tmp_path / "wp.csv")
+    rows = list(csv.DictReader(open(tmp_path / "wp.csv")))
+    assert len(rows) == 4 and sum(r["status"] == "diverged" for r in rows) == 1
+    assert [r["err_peak_force"] for r in rows if r["status"] == "diverged"] == ["nan"]
+    assert "Failed points (1 of 4" in summary_markdown(result)
+    # Resume: a second call finds every point in the store.
+    again = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=30,
+                               store=Store(tmp_path / "store"), workers=1, progress=False)
+    assert [p.time_s for p in again.points][:1] == [p.time_s for p in result.points][:1]
+
+
+@pytest.mark.slow
+def test_quick_commands_write_the_report_figures(tmp_path):
+    from comparison.cli import main
+
+    assert main(["work-precision", "--bundle", "quad", "--ice-mm", "40", "--quick",
+                 "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "work_precision_quad_40mm.png").stat().st_size > 0
+    assert main(["stability", "--bundle", "quad", "--quick", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "stability_quad.png").stat().st_size > 0
