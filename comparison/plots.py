@@ -169,6 +169,10 @@ def _draw_bundle(ax, runs: Sequence[RunRecord], labels: Sequence[str], color: st
     nx, nz = np.array(runs[0].nominal_x), -np.array(runs[0].nominal_z)
     _outline(ax, nx, nz, color="0.6", linewidth=0.8, linestyle=":")
     ax.plot(nx, nz, ".", color="0.6")
+    missing = [r.label for r in runs if r.static_x is None]
+    if missing:
+        ax.text(0.5, 0.02, "no static solution:\n" + "\n".join(missing), transform=ax.transAxes,
+                ha="center", va="bottom", fontsize=7, color="tab:red")
     for r in runs:
         if r.static_x is None:
             continue

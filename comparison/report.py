@@ -12,6 +12,7 @@ import base64
 import csv
 import html
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -58,8 +59,14 @@ class Claim:
 # ----------------------------------------------------------------------------- claims
 
 def _table(records: Iterable[RunRecord], label: str) -> dict[tuple[str, float], dict]:
-    """(bundle, ice mm) -> metrics of the successful runs of one method label."""
-    return {(r.bundle, r.ice_mm): r.metrics for r in records if r.label == label and r.ok}
+    """(bundle, ice mm) -> metrics of every run of one method label.
+
+    A run that did not reach ``t_end`` gets NaN metrics (its partial histories say nothing);
+    a failed static solve already left NaN static metrics.  A NaN never counts as a hit.
+    """
+    nan = {k: math.nan for k in METRIC_KEYS}
+    return {(r.bundle, r.ice_mm): (r.metrics if r.status == "success" else nan)
+            for r in records if r.label == label}
 
 
 def _grade(hits: int, total: int) -> str:
@@ -68,98 +75,109 @@ def _grade(hits: int, total: int) -> str:
     return "reproduced" if hits == total else ("not reproduced" if hits == 0 else "partly reproduced")
 
 
+def _missing(table, key: str, scenes) -> str:
+    """Text naming the scenes without a finite ``key``, or ""."""
+    bad = [f"{b} {t:g} mm" for b, t in scenes if not math.isfinite(table[(b, t)][key])]
+    return f"; no result for {', '.join(bad)}" if bad else ""
+
+
 def _thicknesses(table, bundles) -> list[float]:
     """Ice thicknesses at which every one of the bundles has a run."""
     return sorted(t for t in {t for _, t in table} if all((b, t) in table for b in bundles))
 
 
+def _present(table) -> list[str]:
+    return [b for b in BUNDLE_ORDER if any(bb == b for bb, _ in table)]
+
+
 def _crossing_mm(table, bundle: str, level: float) -> float | None:
     """Smallest ice thickness [mm] where max rotation reaches ``level`` (linear between runs)."""
-    rows = sorted((t, m["max_rotation_deg"]) for (b, t), m in table.items() if b == bundle)
+    rows = sorted((t, m["max_rotation_deg"]) for (b, t), m in table.items()
+                  if b == bundle and math.isfinite(m["max_rotation_deg"]))
+    if rows and rows[0][1] >= level:
+        return rows[0][0]
     for (t0, y0), (t1, y1) in zip(rows, rows[1:]):
         if y0 < level <= y1:
             return t0 + (level - y0) * (t1 - t0) / (y1 - y0)
-    if rows and rows[0][1] >= level:
-        return rows[0][0]
     return None
 
 
 def _claim1(table) -> tuple[str, str]:
-    parts, hits, total = [], 0, 0
-    for b in BUNDLE_ORDER:
-        if (b, 60.0) not in table:
-            continue
-        theta = abs(table[(b, 60.0)]["static_rotation_deg"])
+    parts, hits = [], 0
+    scenes = [(b, 60.0) for b in BUNDLE_ORDER if (b, 60.0) in table]
+    for b, t in scenes:
+        theta = abs(table[(b, t)]["static_rotation_deg"])
         frac = theta / ROTATION_LIMIT_DEG[b]
-        total += 1
-        hits += frac >= NEAR_LIMIT_FRACTION
-        parts.append(f"{b} {theta:.1f}° ({frac:.0%} of {ROTATION_LIMIT_DEG[b]:g}°)")
-    text = ", ".join(parts) if parts else "no 60 mm runs"
-    return text, _grade(hits, total)
+        hits += bool(frac >= NEAR_LIMIT_FRACTION)
+        parts.append(f"{b} {theta:.1f}° ({frac:.0%} of {ROTATION_LIMIT_DEG[b]:g}°)"
+                     if math.isfinite(theta) else f"{b}: no result")
+    return (", ".join(parts) if parts else "no 60 mm runs"), _grade(hits, len(scenes))
 
 
 def _claim2a(table) -> tuple[str, str]:
     ts = _thicknesses(table, BUNDLE_ORDER)
-    hits = sum(table[("twin", t)]["max_rotation_deg"] > table[("triple", t)]["max_rotation_deg"]
-               > table[("quad", t)]["max_rotation_deg"] for t in ts)
-    text = (f"twin > triple > quad at {hits} of {len(ts)} thicknesses" if ts
-            else "needs all three bundles at one thickness")
-    return text, _grade(hits, len(ts))
+    if not ts:
+        return "needs all three bundles at one thickness", "not evaluable"
+    rot = {(b, t): table[(b, t)]["max_rotation_deg"] for b in BUNDLE_ORDER for t in ts}
+    hits = sum(bool(rot[("twin", t)] > rot[("triple", t)] > rot[("quad", t)]) for t in ts)
+    text = f"twin > triple > quad at {hits} of {len(ts)} thicknesses"
+    return text + _missing(table, "max_rotation_deg", rot), _grade(hits, len(ts))
 
 
 def _claim2b(table) -> tuple[str, str]:
     rows = sorted((t, m["max_rotation_deg"]) for (b, t), m in table.items() if b == "quad")
     if not rows:
         return "no quad runs", "not evaluable"
-    hits = sum((y > 90.0) == (t >= 50.0) for t, y in rows)
+    hits = sum(bool(math.isfinite(y) and (y > 90.0) == (t >= 50.0)) for t, y in rows)
     text = "quad max rotation " + ", ".join(f"{t:g} mm {y:.1f}°" for t, y in rows)
     return text, _grade(hits, len(rows))
 
 
 def _claim2c(table) -> tuple[str, str]:
-    parts, hits, total = [], 0, 0
-    for b in ("twin", "triple"):
-        if not any(bb == b for bb, _ in table):
-            continue
-        total += 1
+    parts, hits = [], 0
+    bundles = [b for b in ("twin", "triple") if b in _present(table)]
+    for b in bundles:
         cross = _crossing_mm(table, b, 90.0)
         if cross is None:
             parts.append(f"{b} stays below 90°")
             continue
-        hits += 20.0 - ABOUT_MARGIN_MM <= cross <= 30.0 + ABOUT_MARGIN_MM
+        hits += bool(20.0 - ABOUT_MARGIN_MM <= cross <= 30.0 + ABOUT_MARGIN_MM)
         parts.append(f"{b} reaches 90° at {cross:.1f} mm")
-    return (", ".join(parts) if parts else "no twin or triple runs"), _grade(hits, total)
+    scenes = [k for k in table if k[0] in bundles]
+    text = (", ".join(parts) if parts else "no twin or triple runs")
+    return text + _missing(table, "max_rotation_deg", scenes), _grade(hits, len(bundles))
 
 
 def _claim3(table) -> tuple[str, str]:
-    bundles = [b for b in BUNDLE_ORDER if any(bb == b for bb, _ in table)]
+    bundles = _present(table)
     if "triple" not in bundles or "quad" not in bundles:
         return "needs the triple and the quad", "not evaluable"
     ts = _thicknesses(table, bundles)
     force = {(b, t): table[(b, t)]["max_spacer_force_N"] for b in bundles for t in ts}
-    hits = sum(force[("triple", t)] == max(force[(b, t)] for b in bundles)
-               and force[("quad", t)] < force[("triple", t)] for t in ts)
+    hits = sum(bool(force[("triple", t)] >= max(force[(b, t)] for b in bundles)
+                    and force[("quad", t)] < force[("triple", t)]) for t in ts)
     text = f"triple highest and quad below it at {hits} of {len(ts)} thicknesses"
     if "twin" in bundles:
-        below = sum(force[("twin", t)] < force[("quad", t)] for t in ts)
+        below = sum(bool(force[("twin", t)] < force[("quad", t)]) for t in ts)
         text += f"; the twin is below the quad at {below} of {len(ts)}"
     t_max = max(ts)
-    text += " (at {:g} mm: ".format(t_max) + ", ".join(
+    text += f" (at {t_max:g} mm: " + ", ".join(
         f"{b} {force[(b, t_max)] / 1000:.2f} kN" for b in bundles) + ")"
-    return text, _grade(hits, len(ts))
+    return text + _missing(table, "max_spacer_force_N", force), _grade(hits, len(ts))
 
 
 def _claim4(table) -> tuple[str, str]:
     ts = _thicknesses(table, BUNDLE_ORDER)
     if not ts:
         return "needs all three bundles at one thickness", "not evaluable"
-    hits = sum(table[("quad", t)]["max_rotation_deg"]
-               == min(table[(b, t)]["max_rotation_deg"] for b in BUNDLE_ORDER)
-               and table[("quad", t)]["max_spacer_force_N"] < table[("triple", t)]["max_spacer_force_N"]
+    m = {(b, t): table[(b, t)] for b in BUNDLE_ORDER for t in ts}
+    hits = sum(bool(m[("quad", t)]["max_rotation_deg"]
+                    <= min(m[(b, t)]["max_rotation_deg"] for b in BUNDLE_ORDER)
+                    and m[("quad", t)]["max_spacer_force_N"] < m[("triple", t)]["max_spacer_force_N"])
                for t in ts)
     text = (f"quad has the smallest max rotation and a lower peak force than the triple at "
             f"{hits} of {len(ts)} thicknesses")
-    return text, _grade(hits, len(ts))
+    return text + _missing(table, "max_rotation_deg", m), _grade(hits, len(ts))
 
 
 _CLAIMS = (
@@ -188,7 +206,7 @@ def claims(records: Sequence[RunRecord]) -> list[Claim]:
         else:
             result = "; ".join(f"{lab}: {text}" for lab, (text, _) in results.items())
         if len(verdicts) == 1:
-            verdict = verdicts.pop() + (" (all methods)" if len(labels) > 1 else "")
+            verdict = verdicts.pop() + (" (every method)" if len(labels) > 1 else "")
         else:
             verdict = "; ".join(f"{lab}: {v}" for lab, (_, v) in results.items())
         out.append(Claim(number, paper, result, verdict))
@@ -206,9 +224,10 @@ class SceneAgreement:
     bundle : str
     ice_mm : float
     pairs : tuple of PairAgreement
-        Every other method against the first; empty if a run failed.
+        Every other method against the first, for the runs that reached t_end (a failed static
+        solve leaves NaN static metrics, which fail; the dynamics are still compared).
     failed : tuple of str
-        Labels of runs that failed (no comparison then).
+        Labels of runs that failed or whose static solve failed.
     """
 
     bundle: str
@@ -235,9 +254,10 @@ def agreements(records: Sequence[RunRecord], tolerances: Tolerances) -> list[Sce
     for runs in groups.values():
         failed = tuple(r.label for r in runs if not r.ok)
         base = runs[0]
-        pairs = () if failed else tuple(
+        finished = [r for r in runs[1:] if r.status == "success"]
+        pairs = () if base.status != "success" else tuple(
             compare_pair(base.label, base.metrics, base.histories, r.label, r.metrics,
-                         r.histories, tolerances) for r in runs[1:])
+                         r.histories, tolerances) for r in finished)
         out.append(SceneAgreement(base.bundle, base.ice_mm, pairs, failed))
     return out
 
@@ -271,16 +291,17 @@ def write_agreement_csv(scenes: Sequence[SceneAgreement], path: Path) -> None:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(header)
         for s in scenes:
-            if s.failed:
+            if s.failed and not s.pairs:
                 w.writerow([s.bundle, s.ice_mm, "", "", *[""] * (3 * len(METRIC_KEYS)), "", "",
                             f"run failed: {' '.join(s.failed)}"])
-                continue
             for p in s.pairs:
                 row = [s.bundle, s.ice_mm, p.baseline, p.other]
                 for m in p.metrics:
                     row += [m.abs_diff, m.rel_diff, m.verdict]
                 bad = [h.name for h in p.histories if not h.passed]
-                row += ["fail" if bad else "pass", " ".join(bad), "agree" if p.passed else "disagree"]
+                verdict = ("run failed: " + " ".join(s.failed) if s.failed
+                           else "agree" if p.passed else "disagree")
+                row += ["fail" if bad else "pass", " ".join(bad), verdict]
                 w.writerow(row)
 
 
@@ -330,7 +351,7 @@ def _blocks(records, scene_agreements, claim_list, figures, optional, tolerances
 def _agreement_rows(scene_agreements):
     rows = []
     for s in scene_agreements:
-        if s.failed:
+        if s.failed and not s.pairs:
             rows.append([s.bundle, f"{s.ice_mm:g}", "", "", "", "", "",
                          f"run failed ({', '.join(s.failed)})"])
         for p in s.pairs:
@@ -341,7 +362,8 @@ def _agreement_rows(scene_agreements):
                          f"{m['static_rotation_deg'].abs_diff:+.2g}",
                          f"{100 * m['max_spacer_force_N'].rel_diff:+.2g}",
                          "pass" if not bad else "fail: " + " ".join(bad),
-                         "agree" if p.passed else "disagree: " + ", ".join(p.failures())])
+                         (f"run failed ({', '.join(s.failed)}); " if s.failed else "")
+                         + ("agree" if p.passed else "disagree: " + ", ".join(p.failures()))])
     return rows
 
 
@@ -442,5 +464,5 @@ def write_report(records: Sequence[RunRecord], scene_agreements: Sequence[SceneA
 
 
 def format_claims(claim_list: Sequence[Claim]) -> str:
-    """The §11 table for the terminal."""
-    return "\n".join(f"  {c.number:<3} {c.verdict:<22} {c.result}" for c in claim_list)
+    """The §11 table for the terminal: number and verdict, then what the runs gave."""
+    return "\n".join(f"  {c.number:<3} {c.verdict}\n        {c.result}" for c in claim_list)

@@ -131,7 +131,8 @@ def main(args: argparse.Namespace) -> int:
     records = list(sweep.records)
     scene_agreements = agreements(records, tolerances)
 
-    ok = [r for r in records if r.ok]
+    # Plots take every run that reached t_end; a failed static solve only leaves gaps (NaN).
+    ok = [r for r in records if r.status == "success"]
     plots.plot_static_positions(ok, out / FIGURES[0][0])
     plots.plot_metric_vs_ice(ok, out / FIGURES[1][0], ("max_rotation_deg", "static_rotation_deg"),
                              ("max rotation during vibration", "static rotation after decay"),
@@ -159,9 +160,11 @@ def main(args: argparse.Namespace) -> int:
     print(format_claims(claim_list))
     print("agreement per scene:")
     for s in scene_agreements:
-        detail = "" if s.verdict == "agree" else "  " + "; ".join(
-            ", ".join(p.failures()) for p in s.pairs if not p.passed)
-        print(f"  {s.bundle:<7} {s.ice_mm:>4g} mm  {s.verdict}{detail}")
+        detail = [f"{p.other}: " + ", ".join(p.failures()) for p in s.pairs if not p.passed]
+        if s.failed:
+            detail.insert(0, "failed: " + ", ".join(s.failed))
+        print(f"  {s.bundle:<7} {s.ice_mm:>4g} mm  {s.verdict}" + (f" ({'; '.join(detail)})"
+                                                                     if detail else ""))
     if sweep.failed:
         for r in sweep.failed:
             sys.stderr.write(f"spacer-xcheck reproduce: {r.label} {r.bundle} {r.ice_mm:g} mm "
