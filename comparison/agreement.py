@@ -262,36 +262,55 @@ def common_grid(t_end: float) -> np.ndarray:
     return np.concatenate([fine, coarse, [t_end]])
 
 
+def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp`` for every column of ``fp`` (shape (len(xp), k)) at once; ends held constant."""
+    if len(xp) == 1:
+        return np.repeat(fp, len(x), axis=0)
+    idx = np.clip(np.searchsorted(xp, x, side="right") - 1, 0, len(xp) - 2)
+    span = xp[idx + 1] - xp[idx]
+    # A repeated sample time (span 0) takes the left value instead of dividing by zero.
+    w = np.divide(x - xp[idx], span, out=np.zeros_like(x, dtype=float), where=span > 0)
+    w = np.clip(w, 0.0, 1.0)[:, None]
+    return fp[idx] * (1.0 - w) + fp[idx + 1] * w
+
+
 def _window_extrema(times: np.ndarray, values: np.ndarray, lo: np.ndarray,
                     hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Min and max of the piecewise-linear history over each window [lo_k, hi_k].
 
     The extremum of a linear interpolant over an interval is at a sample inside it or at an end,
     so the samples in each window (range queries on a sparse table of doubling spans) and the
-    interpolated ends are enough.
+    interpolated ends are enough.  ``values`` is (n_t,) or (n_t, k): every column at once.
     """
-    ends = np.stack([np.interp(lo, times, values), np.interp(hi, times, values)])
-    vmin, vmax = ends.min(axis=0), ends.max(axis=0)
+    column = values.ndim == 1
+    v = values[:, None] if column else values
+    ends_lo, ends_hi = _interp(lo, times, v), _interp(hi, times, v)
+    vmin, vmax = np.minimum(ends_lo, ends_hi), np.maximum(ends_lo, ends_hi)
     first = np.searchsorted(times, lo, side="left")
-    stop = np.searchsorted(times, hi, side="right")
-    count = stop - first
+    count = np.searchsorted(times, hi, side="right") - first
     has = count > 0
-    if not np.any(has):
-        return vmin, vmax
     level = np.zeros_like(count)
     level[has] = np.floor(np.log2(count[has])).astype(int)
-    tables_min, tables_max = [values], [values]
-    for k in range(1, int(level.max()) + 1):
+    tables_min, tables_max = [v], [v]
+    for k in range(1, int(level.max(initial=0)) + 1):
         span = 1 << (k - 1)
         prev_min, prev_max = tables_min[-1], tables_max[-1]
         tables_min.append(np.minimum(prev_min[:-span], prev_min[span:]))
         tables_max.append(np.maximum(prev_max[:-span], prev_max[span:]))
     for k in np.unique(level[has]):
         sel = has & (level == k)
-        a, b = first[sel], stop[sel] - (1 << k)
+        a, b = first[sel], first[sel] + count[sel] - (1 << k)
         vmin[sel] = np.minimum(vmin[sel], np.minimum(tables_min[k][a], tables_min[k][b]))
         vmax[sel] = np.maximum(vmax[sel], np.maximum(tables_max[k][a], tables_max[k][b]))
-    return vmin, vmax
+    return (vmin[:, 0], vmax[:, 0]) if column else (vmin, vmax)
+
+
+def _excess(grid, t_test, test, t_ref, ref, dt, value_tol) -> np.ndarray:
+    """Per column: largest distance of ``test`` outside the tube around ``ref`` (0 inside)."""
+    lo, hi = _window_extrema(t_ref, ref, grid - dt, grid + dt)
+    value = _interp(grid, t_test, test)
+    outside = np.maximum(lo - value_tol - value, value - hi - value_tol)
+    return np.maximum(outside.max(axis=0, initial=0.0), 0.0)
 
 
 def tube_excess(grid: np.ndarray, t_test: np.ndarray, test: np.ndarray, t_ref: np.ndarray,
@@ -303,7 +322,7 @@ def tube_excess(grid: np.ndarray, t_test: np.ndarray, test: np.ndarray, t_ref: n
     grid : numpy.ndarray
         Times where the tested history is evaluated (linear interpolation) [s].
     t_test, test, t_ref, ref : numpy.ndarray
-        The two histories at their own sample times.
+        The two histories at their own sample times, shape (n_t,).
     dt : float
         Tube half width in time [s].
     value_tol : float
@@ -315,10 +334,7 @@ def tube_excess(grid: np.ndarray, t_test: np.ndarray, test: np.ndarray, t_ref: n
         0 if ``test(t)`` lies in ``[min ref - tol, max ref + tol]`` over ``[t - dt, t + dt]`` for
         every grid time t.
     """
-    lo, hi = _window_extrema(t_ref, ref, grid - dt, grid + dt)
-    value = np.interp(grid, t_test, test)
-    outside = np.maximum(lo - value_tol - value, value - hi - value_tol)
-    return float(max(outside.max(initial=0.0), 0.0))
+    return float(_excess(grid, t_test, test[:, None], t_ref, ref[:, None], dt, value_tol)[0])
 
 
 def _time_weights(grid: np.ndarray) -> np.ndarray:
@@ -343,7 +359,7 @@ def compare_histories(baseline: Histories, other: Histories,
     Returns
     -------
     tuple of HistoryDiff
-        In :meth:`Histories.channels` order.
+        In :meth:`Histories.channels` order.  A non-finite value fails its channel.
     """
     t_end = min(baseline.times[-1], other.times[-1])
     grid = common_grid(t_end)
@@ -351,19 +367,22 @@ def compare_histories(baseline: Histories, other: Histories,
     peak_force = float(np.max(np.abs(baseline.member_forces), initial=0.0))
     widen = {"deg": tolerances.tube_rotation_deg, "m": tolerances.tube_position_m,
              "N": tolerances.tube_force_rel * peak_force}
-    out = []
-    for (name, unit, a), (_, _, b) in zip(baseline.channels(), other.channels(), strict=True):
-        err = np.abs(np.interp(grid, other.times, b) - np.interp(grid, baseline.times, a))
-        tol = widen[unit]
-        if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
-            excess = max(
-                tube_excess(grid, other.times, b, baseline.times, a, tolerances.tube_dt_s, tol),
-                tube_excess(grid, baseline.times, a, other.times, b, tolerances.tube_dt_s, tol))
-        else:
-            excess = math.inf
-        out.append(HistoryDiff(name, unit, float(err.max()), float(np.sqrt(weights @ err**2)),
-                               tol, excess, excess == 0.0))
-    return tuple(out)
+    names = [(name, unit) for name, unit, _ in baseline.channels()]
+    if len(names) != len(other.channels()):
+        raise ValueError("histories of different bundles: agreement compares runs of one scene")
+    a = np.stack([v for _, _, v in baseline.channels()], axis=1)
+    b = np.stack([v for _, _, v in other.channels()], axis=1)
+    tol = np.array([widen[unit] for _, unit in names])
+    err = np.abs(_interp(grid, other.times, b) - _interp(grid, baseline.times, a))
+    dt = tolerances.tube_dt_s
+    excess = np.maximum(_excess(grid, other.times, b, baseline.times, a, dt, tol),
+                        _excess(grid, baseline.times, a, other.times, b, dt, tol))
+    finite = np.all(np.isfinite(a), axis=0) & np.all(np.isfinite(b), axis=0)
+    excess = np.where(finite, excess, math.inf)
+    return tuple(HistoryDiff(name, unit, float(err[:, k].max()),
+                             float(np.sqrt(weights @ err[:, k] ** 2)), float(tol[k]),
+                             float(excess[k]), bool(excess[k] == 0.0))
+                 for k, (name, unit) in enumerate(names))
 
 
 def compare_pair(baseline_label: str, baseline_metrics: Mapping[str, float],

@@ -105,7 +105,8 @@ def test_window_extrema_match_brute_force():
         inside = v[(t >= g - 0.013) & (t <= g + 0.013)]
         ends = np.interp([g - 0.013, g + 0.013], t, v)
         candidates = np.concatenate([inside, ends])
-        assert lo[k] == candidates.min() and hi[k] == candidates.max()
+        assert lo[k] == pytest.approx(candidates.min(), abs=1e-14)
+        assert hi[k] == pytest.approx(candidates.max(), abs=1e-14)
 
 
 def test_tube_excess_is_the_distance_outside():
