@@ -117,7 +117,7 @@ def _solve_static(model: Model) -> None:
 
 
 def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
-                       uf: str = "symbolic") -> np.ndarray:
+                       uf: str = "symbolic") -> tuple[np.ndarray, np.ndarray]:
     """Static equilibrium by Exudyn's static solver, started from ``q_start`` at rest.
 
     Parameters
@@ -129,8 +129,11 @@ def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
 
     Returns
     -------
-    numpy.ndarray, shape (2n,)
+    q : numpy.ndarray, shape (2n,)
         Equilibrium coordinates [m] (project convention).
+    forces : numpy.ndarray, shape (m,)
+        Axial member forces there [N], tension positive: the spacer connectors' own
+        ``ForceLocal`` output, never a recomputation.
 
     Raises
     ------
@@ -147,12 +150,15 @@ def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
     for _ in range(MAX_RESTARTS + 1):
         _solve_static(model)
         q = model.current_coordinates()
+        # Read the connectors now: the residual check below re-sets the model's state.
+        forces = np.array([float(np.ravel(model.mbs.GetObjectOutput(
+            c, exu.OutputVariableType.ForceLocal))[0]) for c in model.spacer_connectors])
         blown = check_plausible(q[None, :])
         if blown is not None:
             raise StaticSolveError(f"Exudyn's static solver returned an implausible state: {blown}")
         residual = float(np.max(np.abs(_residual(model, q))))   # also sets q as the new start
         if residual <= RESIDUAL_TOLERANCE * scale:
-            return q
+            return q, forces
     raise StaticSolveError(f"Exudyn's static solver stopped at a residual of {residual:.3g} N "
                            f"(> {RESIDUAL_TOLERANCE:g} x max weight {scale:.4g} N) after "
                            f"{MAX_RESTARTS} restarts")

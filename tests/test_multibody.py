@@ -293,13 +293,13 @@ def test_bad_options_are_rejected(system):
 # ------------------------------------------------------------------ statics and linearisation
 
 def test_static_equilibrium_has_zero_residual(system, default_run):
-    q = static_equilibrium(system, default_run.final_coordinates)
+    q, _ = static_equilibrium(system, default_run.final_coordinates)
     scale = np.max(system.weight)
     assert np.max(np.abs(closed_form_forces(system, q))) < 1e-9 * scale
     assert np.max(np.abs(static_residual(system, q))) < 1e-8 * scale
     # The run has settled: its end state is the equilibrium to well under a millimetre.
     assert np.max(np.abs(q - default_run.final_coordinates)) < 1e-6
-    assert static_equilibrium(system, q, uf="python") == pytest.approx(q, abs=1e-9)
+    assert static_equilibrium(system, q, uf="python")[0] == pytest.approx(q, abs=1e-9)
 
 
 def test_static_failure_raises(system):
@@ -310,7 +310,7 @@ def test_static_failure_raises(system):
 
 
 def test_eigenvalues_match_closed_form_linearisation(system, default_run):
-    q = static_equilibrium(system, default_run.final_coordinates)
+    q, _ = static_equilibrium(system, default_run.final_coordinates)
     mass, stiff, damp = linearized_system(system, q)
     np.testing.assert_allclose(np.diag(mass), np.concatenate([system.mass, system.mass]))
     h = 1e-6
