@@ -104,15 +104,19 @@ def run_task(task: Task) -> RunRecord:
 
 def error_record(task: Task, message: str) -> RunRecord:
     """A record for a run that raised: NaN metrics, no histories."""
-    system = lump(task.scene)
+    try:
+        system = lump(task.scene)
+        geometry = (tuple(float(v) for v in system.nominal_x),
+                    tuple(float(v) for v in system.nominal_z), int(system.shed_index))
+    except Exception:  # noqa: BLE001 - the scene itself may be what broke the run
+        geometry = ((), (), -1)
     return RunRecord(
         key=task.key, scene=dict(task.scene_dict), engine=task.spec.engine,
         method=task.spec.method, settings=dict(task.spec.settings), effective_settings={},
         status="error", message=message, static_message="not attempted: run raised",
         metrics={k: float("nan") for k in METRIC_KEYS}, wall_time_s=float("nan"),
         solver_stats={}, static_coordinates=None, static_x=None, static_z=None,
-        nominal_x=tuple(float(v) for v in system.nominal_x),
-        nominal_z=tuple(float(v) for v in system.nominal_z), shed_index=int(system.shed_index),
+        nominal_x=geometry[0], nominal_z=geometry[1], shed_index=geometry[2],
         versions=package_versions(), code_version=code_version(), histories=None)
 
 
