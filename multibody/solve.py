@@ -32,7 +32,7 @@ import exudyn as exu
 from exudyn.solver import SolverSuccess
 
 from reference.lumping import LumpedSystem
-from reference.result import Status, Trajectory, check_plausible
+from reference.result import RUNAWAY_DISPLACEMENT_M, Status, Trajectory, check_plausible
 
 from multibody.build import Model, build, from_exudyn
 
@@ -141,13 +141,35 @@ def _solver_stats(solver) -> dict[str, int]:
             "jacobians": int(it.newtonJacobiCount)}
 
 
-def _run(model: Model, ss, phases, timeout: float | None):
+def _blow_up_guard(model: Model):
+    # An adaptive explicit solver (DOPRI5, ODE23) carries on through a runaway state; once its
+    # error estimate stays above the tolerance even at minimumStepSize it rejects that step
+    # forever: no step finishes, so neither this post-step function nor the wall-clock limit
+    # is ever reached again, and the process hangs (seen with ODE23 at rtol = atol = 100).
+    # So it is stopped (return False) at the first step end whose state is non-finite or
+    # runaway; the histories then show why (reference.result.check_plausible).  The check
+    # costs ~1-2 us per step, so it is installed for the adaptive methods only: fixed-step
+    # methods always finish their steps, even through NaN.
+    # One dot product: |q|^2 <= 2n * limit^2 holds whenever every |q_i| <= limit (so it never
+    # stops a plausible run) and is False for NaN; check_plausible judges the history after.
+    coordinates = model.mbs.systemData.GetODE2Coordinates
+    bound = model.n_ode2 * RUNAWAY_DISPLACEMENT_M**2
+
+    def post_step(mbs, t):
+        q = coordinates()
+        return bool(q.dot(q) <= bound)
+    return post_step
+
+
+def _run(model: Model, ss, phases, timeout: float | None, guard: bool):
     """Run the phases; return (status or None, message, stats, wall time)."""
     mbs, ti = model.mbs, ss.timeIntegration
     stats = {"steps": 0, "rejected_steps": 0, "newton_iterations": 0, "jacobians": 0}
     status, message = None, ""
     print_old = exu.config.printToConsole
     exu.config.printToConsole = False
+    if guard:
+        mbs.SetPostStepUserFunction(_blow_up_guard(model))
     start = time.perf_counter()
     try:
         for k, (t0, t1, h) in enumerate(phases):
@@ -172,6 +194,10 @@ def _run(model: Model, ss, phases, timeout: float | None):
             for key, value in _solver_stats(solver).items():
                 stats[key] += value
             if status is not None:
+                break
+            if solver.output.simulationStoppedByUserFunction:
+                status = Status.DIVERGED
+                message = f"blow-up detected at t = {solver.it.currentTime:.6g} s"
                 break
             if solver.output.simulationTimeout:
                 status = Status.TIMEOUT
@@ -268,7 +294,8 @@ def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
     model = build(system, uf=uf)
     build_s = time.perf_counter() - started
     ss = _settings(method, kind, rtol_v, atol_v, options)
-    status, message, stats, wall = _run(model, ss, _phases(kind, t_end, h, FINE_PHASE_END), timeout)
+    status, message, stats, wall = _run(model, ss, _phases(kind, t_end, h, FINE_PHASE_END), timeout,
+                                        guard=kind == "adaptive")
     times, coords, vels, forces = _histories(model)
     stats["build_s"] = build_s
     stats["samples"] = int(len(times))

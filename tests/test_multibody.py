@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import ast
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -255,6 +257,19 @@ def test_explicit_blow_up_is_diverged_not_success(system):
     run = solve(system, "ExplicitEuler", step=0.01, t_end=2.0)   # Exudyn itself reports success
     assert run.status is Status.DIVERGED
     assert "non-finite" in run.message or "runaway" in run.message
+
+
+def test_adaptive_blow_up_stops_instead_of_hanging():
+    # Without the post-step guard, ODE23 at absurd tolerances blows up and then rejects its
+    # minimum step forever (no timeout can stop it): run in a subprocess so a regression fails
+    # instead of hanging the suite.
+    code = ("from reference.scene import preset; from reference.lumping import lump; "
+            "from multibody.solve import solve; "
+            "r = solve(lump(preset('quad').with_({'ice.thickness': 0.06})), 'ODE23', "
+            "rtol=100.0, atol=100.0); print(r.status.value)")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert done.stdout.strip() == "diverged", done.stderr
 
 
 def test_implicit_stop_is_solver_stopped_with_partial_history(system):
