@@ -528,11 +528,17 @@ def summary_markdown(result: WorkPrecisionResult) -> str:
     for m, label in ERROR_MEASURES.items():
         out.append(f"| {label} | {ref.uncertainty[m]:.2e} | {result.smallest_error(m):.2e} | "
                    f"{result.convergence_ratio(m):.2g} |")
-    bad = [ERROR_MEASURES[m] for m in ERROR_MEASURES if not result.convergence_ratio(m) < 0.1]
-    out += ["", ("The reference is converged: on every measure its uncertainty is below 0.1 of "
-                 "the smallest error plotted." if not bad else
+    ratios = {m: result.convergence_ratio(m) for m in ERROR_MEASURES}
+    bad = [ERROR_MEASURES[m] for m, r in ratios.items() if r >= 0.1]
+    flat = [ERROR_MEASURES[m] for m, r in ratios.items() if math.isnan(r)]
+    out += ["", ("The reference is converged: where errors exceed round-off its uncertainty is "
+                 "below 0.1 of the smallest error plotted." if not bad else
                  "**Not proven converged** for: " + ", ".join(bad)
-                 + " (ratio >= 0.1: the smallest errors there are reference noise)."), "",
+                 + " (ratio >= 0.1: the smallest errors there are at the reference's noise).")
+            + (" Every point agrees to round-off on: " + ", ".join(flat) + "." if flat else "")
+            + f" Against the tightest summary level ({min(ACCURACY_LEVELS):g}) the largest "
+            f"uncertainty is {max(ref.uncertainty.values()) / min(ACCURACY_LEVELS):.1g} of it.",
+            "",
             "## Cheapest method per peak-force accuracy", "",
             "| accuracy | reference engine | time [s] | multibody engine | time [s] "
             "| time ratio multibody/reference |", "|---|---|---|---|---|---|"]
