@@ -61,6 +61,14 @@ def _save(fig, path: Path) -> None:
     plt.close(fig)
 
 
+def _placeholder(path: Path, text: str) -> None:
+    """A small figure that says why there is nothing to draw (the report still links a file)."""
+    fig, ax = plt.subplots(figsize=(6, 1.5))
+    ax.axis("off")
+    ax.text(0.5, 0.5, text, ha="center", va="center", fontsize=11)
+    _save(fig, path)
+
+
 def plot_metric_vs_ice(records: Sequence[RunRecord], path: Path, keys: Sequence[str],
                        titles: Sequence[str], ylabel: str, limits: bool = False,
                        scale: float = 1.0) -> None:
@@ -80,6 +88,9 @@ def plot_metric_vs_ice(records: Sequence[RunRecord], path: Path, keys: Sequence[
     scale : float
         Values are divided by it (1000 to draw N as kN; say so in ``ylabel``).
     """
+    if not records:
+        _placeholder(path, "no run reached t_end: nothing to plot")
+        return
     labels, bundles = _labels(records), _bundles(records)
     fig, axes = plt.subplots(1, len(keys), figsize=(5.6 * len(keys), 4.4), squeeze=False)
     for ax, key, title in zip(axes[0], keys, titles):
@@ -115,6 +126,9 @@ def plot_static_positions(records: Sequence[RunRecord], path: Path) -> None:
     circles, the bare one a square (first method, markers); the other methods are drawn as
     spacer outlines.
     """
+    if not records:
+        _placeholder(path, "no run reached t_end: nothing to plot")
+        return
     labels, bundles = _labels(records), _bundles(records)
     thicknesses = sorted({r.ice_mm for r in records})
     fig, axes = plt.subplots(len(bundles), len(thicknesses), squeeze=False, sharex="row",

@@ -69,16 +69,23 @@ def _table(records: Iterable[RunRecord], label: str) -> dict[tuple[str, float], 
             for r in records if r.label == label}
 
 
-def _grade(hits: int, total: int) -> str:
+def _grade(hits: int, total: int, missing: int = 0) -> str:
+    """Verdict over the evaluable cases; "(incomplete)" when some cases had no result."""
     if total == 0:
         return "not evaluable"
-    return "reproduced" if hits == total else ("not reproduced" if hits == 0 else "partly reproduced")
+    verdict = ("reproduced" if hits == total
+               else "not reproduced" if hits == 0 else "partly reproduced")
+    return verdict + (" (incomplete)" if missing else "")
 
 
-def _missing(table, key: str, scenes) -> str:
-    """Text naming the scenes without a finite ``key``, or ""."""
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def _missing(table, key: str, scenes) -> tuple[str, int]:
+    """Text naming the scenes without a finite ``key`` (or ""), and their number."""
     bad = [f"{b} {t:g} mm" for b, t in scenes if not math.isfinite(table[(b, t)][key])]
-    return f"; no result for {', '.join(bad)}" if bad else ""
+    return (f"; no result for {', '.join(bad)}" if bad else ""), len(bad)
 
 
 def _thicknesses(table, bundles) -> list[float]:
@@ -103,15 +110,19 @@ def _crossing_mm(table, bundle: str, level: float) -> float | None:
 
 
 def _claim1(table) -> tuple[str, str]:
-    parts, hits = [], 0
+    parts, hits, total = [], 0, 0
     scenes = [(b, 60.0) for b in BUNDLE_ORDER if (b, 60.0) in table]
     for b, t in scenes:
         theta = abs(table[(b, t)]["static_rotation_deg"])
+        if not math.isfinite(theta):
+            parts.append(f"{b}: no result")
+            continue
         frac = theta / ROTATION_LIMIT_DEG[b]
-        hits += bool(frac >= NEAR_LIMIT_FRACTION)
-        parts.append(f"{b} {theta:.1f}° ({frac:.0%} of {ROTATION_LIMIT_DEG[b]:g}°)"
-                     if math.isfinite(theta) else f"{b}: no result")
-    return (", ".join(parts) if parts else "no 60 mm runs"), _grade(hits, len(scenes))
+        total += 1
+        hits += frac >= NEAR_LIMIT_FRACTION
+        parts.append(f"{b} {theta:.1f}° ({frac:.0%} of {ROTATION_LIMIT_DEG[b]:g}°)")
+    text = ", ".join(parts) if parts else "no 60 mm runs"
+    return text, _grade(hits, total, len(scenes) - total)
 
 
 def _claim2a(table) -> tuple[str, str]:
@@ -119,33 +130,38 @@ def _claim2a(table) -> tuple[str, str]:
     if not ts:
         return "needs all three bundles at one thickness", "not evaluable"
     rot = {(b, t): table[(b, t)]["max_rotation_deg"] for b in BUNDLE_ORDER for t in ts}
-    hits = sum(bool(rot[("twin", t)] > rot[("triple", t)] > rot[("quad", t)]) for t in ts)
-    text = f"twin > triple > quad at {hits} of {len(ts)} thicknesses"
-    return text + _missing(table, "max_rotation_deg", rot), _grade(hits, len(ts))
+    ok = [t for t in ts if _finite(*(rot[(b, t)] for b in BUNDLE_ORDER))]
+    hits = sum(rot[("twin", t)] > rot[("triple", t)] > rot[("quad", t)] for t in ok)
+    note, _ = _missing(table, "max_rotation_deg", rot)
+    return (f"twin > triple > quad at {hits} of {len(ok)} thicknesses{note}",
+            _grade(hits, len(ok), len(ts) - len(ok)))
 
 
 def _claim2b(table) -> tuple[str, str]:
     rows = sorted((t, m["max_rotation_deg"]) for (b, t), m in table.items() if b == "quad")
     if not rows:
         return "no quad runs", "not evaluable"
-    hits = sum(bool(math.isfinite(y) and (y > 90.0) == (t >= 50.0)) for t, y in rows)
+    ok = [(t, y) for t, y in rows if math.isfinite(y)]
+    hits = sum((y > 90.0) == (t >= 50.0) for t, y in ok)
     text = "quad max rotation " + ", ".join(f"{t:g} mm {y:.1f}°" for t, y in rows)
-    return text, _grade(hits, len(rows))
+    return text, _grade(hits, len(ok), len(rows) - len(ok))
 
 
 def _claim2c(table) -> tuple[str, str]:
     parts, hits = [], 0
     bundles = [b for b in ("twin", "triple") if b in _present(table)]
-    for b in bundles:
+    evaluable = [b for b in bundles if any(bb == b and math.isfinite(m["max_rotation_deg"])
+                                           for (bb, _), m in table.items())]
+    for b in evaluable:
         cross = _crossing_mm(table, b, 90.0)
         if cross is None:
             parts.append(f"{b} stays below 90°")
             continue
-        hits += bool(20.0 - ABOUT_MARGIN_MM <= cross <= 30.0 + ABOUT_MARGIN_MM)
+        hits += 20.0 - ABOUT_MARGIN_MM <= cross <= 30.0 + ABOUT_MARGIN_MM
         parts.append(f"{b} reaches 90° at {cross:.1f} mm")
-    scenes = [k for k in table if k[0] in bundles]
-    text = (", ".join(parts) if parts else "no twin or triple runs")
-    return text + _missing(table, "max_rotation_deg", scenes), _grade(hits, len(bundles))
+    note, missing = _missing(table, "max_rotation_deg", [k for k in table if k[0] in bundles])
+    text = (", ".join(parts) if parts else "no twin or triple results") + note
+    return text, _grade(hits, len(evaluable), missing)
 
 
 def _claim3(table) -> tuple[str, str]:
@@ -154,16 +170,19 @@ def _claim3(table) -> tuple[str, str]:
         return "needs the triple and the quad", "not evaluable"
     ts = _thicknesses(table, bundles)
     force = {(b, t): table[(b, t)]["max_spacer_force_N"] for b in bundles for t in ts}
-    hits = sum(bool(force[("triple", t)] >= max(force[(b, t)] for b in bundles)
-                    and force[("quad", t)] < force[("triple", t)]) for t in ts)
-    text = f"triple highest and quad below it at {hits} of {len(ts)} thicknesses"
+    ok = [t for t in ts if _finite(*(force[(b, t)] for b in bundles))]
+    hits = sum(force[("triple", t)] >= max(force[(b, t)] for b in bundles)
+               and force[("quad", t)] < force[("triple", t)] for t in ok)
+    text = f"triple highest and quad below it at {hits} of {len(ok)} thicknesses"
     if "twin" in bundles:
-        below = sum(bool(force[("twin", t)] < force[("quad", t)]) for t in ts)
-        text += f"; the twin is below the quad at {below} of {len(ts)}"
-    t_max = max(ts)
-    text += f" (at {t_max:g} mm: " + ", ".join(
-        f"{b} {force[(b, t_max)] / 1000:.2f} kN" for b in bundles) + ")"
-    return text + _missing(table, "max_spacer_force_N", force), _grade(hits, len(ts))
+        below = sum(force[("twin", t)] < force[("quad", t)] for t in ok)
+        text += f"; the twin is below the quad at {below} of {len(ok)}"
+    if ok:
+        t_max = max(ok)
+        text += f" (at {t_max:g} mm: " + ", ".join(
+            f"{b} {force[(b, t_max)] / 1000:.2f} kN" for b in bundles) + ")"
+    note, _ = _missing(table, "max_spacer_force_N", force)
+    return text + note, _grade(hits, len(ok), len(ts) - len(ok))
 
 
 def _claim4(table) -> tuple[str, str]:
@@ -171,13 +190,15 @@ def _claim4(table) -> tuple[str, str]:
     if not ts:
         return "needs all three bundles at one thickness", "not evaluable"
     m = {(b, t): table[(b, t)] for b in BUNDLE_ORDER for t in ts}
-    hits = sum(bool(m[("quad", t)]["max_rotation_deg"]
-                    <= min(m[(b, t)]["max_rotation_deg"] for b in BUNDLE_ORDER)
-                    and m[("quad", t)]["max_spacer_force_N"] < m[("triple", t)]["max_spacer_force_N"])
-               for t in ts)
-    text = (f"quad has the smallest max rotation and a lower peak force than the triple at "
-            f"{hits} of {len(ts)} thicknesses")
-    return text + _missing(table, "max_rotation_deg", m), _grade(hits, len(ts))
+    ok = [t for t in ts if _finite(*(m[(b, t)][k] for b in BUNDLE_ORDER
+                                     for k in ("max_rotation_deg", "max_spacer_force_N")))]
+    hits = sum(m[("quad", t)]["max_rotation_deg"]
+               <= min(m[(b, t)]["max_rotation_deg"] for b in BUNDLE_ORDER)
+               and m[("quad", t)]["max_spacer_force_N"] < m[("triple", t)]["max_spacer_force_N"]
+               for t in ok)
+    note, _ = _missing(table, "max_rotation_deg", m)
+    return (f"quad has the smallest max rotation and a lower peak force than the triple at "
+            f"{hits} of {len(ok)} thicknesses{note}", _grade(hits, len(ok), len(ts) - len(ok)))
 
 
 _CLAIMS = (

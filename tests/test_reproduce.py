@@ -142,3 +142,26 @@ def test_reproduce_default_engines_on_one_scene(tmp_path, capsys):
     code, stdout, err = _cli(capsys, "reproduce", "--out", str(tmp_path), "--bundles", "quad",
                              "--thicknesses", "40", "--workers", "2", "--no-progress")
     assert code == 0, stdout + err
+
+
+def test_reproduce_when_every_run_fails_still_writes_everything(tmp_path, capsys):
+    argv = ["reproduce", "--out", str(tmp_path), "--bundles", "twin", "--thicknesses", "10",
+            "--workers", "1", "--no-progress", "--method", "reference:RK45,timeout=1e-9",
+            "--method", "reference:DOP853,timeout=1e-9"]
+    code, stdout, err = _cli(capsys, *argv)
+    assert code == 3 and "failed" in err
+    for name in ("fig5_static_positions.png", "fig6_rotation.png", "results.csv",
+                 "agreement.csv", "report.md", "report.html"):
+        assert (tmp_path / name).is_file(), name
+    report = (tmp_path / "report.md").read_text()
+    claim_rows = [line for line in report.splitlines() if line.startswith(("| 1 |", "| 2", "| 3 |", "| 4 |"))]
+    assert len(claim_rows) == 6
+    assert all(row.rstrip(" |").endswith("not evaluable (every method)") for row in claim_rows)
+    assert "run failed" in report
+
+
+def test_claims_with_missing_results_say_incomplete(one_record):
+    recs = [_fake(one_record, b, 60, static_rotation_deg=s)
+            for b, s in (("twin", 86.6), ("triple", float("nan")), ("quad", 91.4))]
+    (c1,) = [c for c in claims(recs) if c.number == "1"]
+    assert c1.verdict == "reproduced (incomplete)" and "triple: no result" in c1.result
