@@ -48,7 +48,15 @@ def _model_at(system: LumpedSystem, q: np.ndarray, uf: str) -> Model:
     return model
 
 
-def _static_settings() -> exu.SimulationSettings:
+NEWTON_ABSOLUTE_TOLERANCE = 1e-10
+"""Exudyn Newton's absolute residual tolerance, relative to the largest weight m_i g.
+
+Exudyn's default 1e-10 N is below the round-off of forces of order 1e4 N: started at an
+equilibrium (the settled end of a run, residual ~1e-5 N at 60 mm of ice) Newton could never
+meet it and the solver gave up ("reduction of step size reached minimum step size")."""
+
+
+def _static_settings(weight_scale: float = 1.0) -> exu.SimulationSettings:
     ss = exu.SimulationSettings()
     ss.solution.file.write = False
     ss.solution.sensors.active = False      # no time history in a static solve
@@ -57,7 +65,7 @@ def _static_settings() -> exu.SimulationSettings:
     st.verboseMode = 0                      # the static solver's default is 1 (prints)
     st.numberOfLoadSteps = 1                # full load at once: started near the equilibrium
     st.newton.relativeTolerance = 1e-12
-    st.newton.absoluteTolerance = 1e-10
+    st.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE * weight_scale
     st.newton.maxIterations = 50
     # Forward-difference step of the UF connectors' Jacobians, relative to max(|q|, 0.01 m).
     # Exudyn's 1e-7 leaves K off by ~4e-5 (relative to max |K|, checked against a central
@@ -106,7 +114,7 @@ def _solve_static(model: Model) -> None:
     print_old = exu.config.printToConsole
     exu.config.printToConsole = False
     try:
-        model.mbs.SolveStatic(_static_settings())
+        model.mbs.SolveStatic(_static_settings(float(np.max(model.system.weight))))
     except exu.SolverError as exc:
         solver = model.mbs.sys.get("staticSolver")
         reason = solver.GetErrorString().strip() if solver is not None else ""
