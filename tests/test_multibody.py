@@ -318,8 +318,10 @@ def test_static_equilibrium_has_zero_residual(system, default_run):
 
 
 def test_static_failure_raises(system):
+    # From 1000 km below the span Newton runs away; the plausibility check must catch it.
+    # (From -1e3 m it finds a genuine, other equilibrium with zero residual: not a failure.)
     start = np.zeros(8)
-    start[-1] = -1e3
+    start[-1] = 1e6
     with pytest.raises(StaticSolveError, match="static solver"):
         static_equilibrium(system, start)
 
