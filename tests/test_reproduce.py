@@ -135,9 +135,9 @@ def test_claim1_partly_when_one_bundle_falls_short(one_record):
     assert c1.verdict == "partly reproduced" and "82% of 120°" in c1.result
 
 
-@pytest.mark.slow
 def test_reproduce_default_engines_on_one_scene(tmp_path, capsys):
-    """Both engines (reference LSODA, multibody DOPRI5) at their defaults on quad 40 mm."""
+    """Both engines (reference LSODA, multibody DOPRI5) at their defaults agree on quad 40 mm
+    (~5 s: the one cross-engine check of the default suite)."""
     pytest.importorskip("exudyn")
     code, stdout, err = _cli(capsys, "reproduce", "--out", str(tmp_path), "--bundles", "quad",
                              "--thicknesses", "40", "--workers", "2", "--no-progress")
