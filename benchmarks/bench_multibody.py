@@ -6,7 +6,8 @@ Reports medians of ``--repeat`` timed runs after one warm-up:
 * symbolic vs Python user functions (integration wall time and the ratio);
 * where the time of one symbolic end-to-end run goes: lumping, building (incl. Assemble),
   the two integration phases, and turning sensor data into a Trajectory;
-* the per-phase step counts.
+* the per-phase step counts;
+* the 18-run paper sweep (3 bundles x 10..60 mm, static solve included), median of 3.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from comparison.engines import MethodSpec, run  # noqa: E402
 from reference.lumping import lump  # noqa: E402
 from reference.scene import preset  # noqa: E402
 
@@ -57,6 +59,15 @@ def phase_steps(system):
     return fine, full
 
 
+def paper_sweep_seconds() -> float:
+    """Twin, triple, quad at 10..60 mm through ``engines.run`` (static solve included) [s]."""
+    start = time.perf_counter()
+    for bundle in ("twin", "triple", "quad"):
+        for mm in (10, 20, 30, 40, 50, 60):
+            run(preset(bundle).with_({"ice.thickness": mm / 1000}), MethodSpec("multibody", "DOPRI5", {}))
+    return time.perf_counter() - start
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -78,6 +89,10 @@ def main(argv=None) -> None:
     for key in ("lump", "build", "integrate", "post", "end_to_end"):
         print(f"  {key:>10s} {statistics.median(r[key] for r in rows) * 1e3:8.2f}")
     print(f"  steps {rows[0]['steps']}, rejected {rows[0]['rejected']}")
+
+    sweeps = [paper_sweep_seconds() for _ in range(3)]
+    print(f"\n18-run paper sweep, multibody DOPRI5 defaults (lumping to static solve): median "
+          f"{statistics.median(sweeps):.2f} s (runs: {', '.join(f'{v:.2f}' for v in sweeps)} s)")
 
     fine, full = phase_steps(system)
     print(f"\nfine phase 0-{FINE_PHASE_END:g} s: {fine.stats['steps']} steps, "

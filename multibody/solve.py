@@ -9,7 +9,7 @@ Methods (:data:`METHODS`) keep Exudyn's spellings.  Fixed-step methods take ``st
 adaptive ones (DOPRI5, ODE23) take ``rtol``/``atol``.  The default, DOPRI5 at
 rtol = atol = 1e-10 with a 0.1 s maximum step, is reference grade.  Because sensors sample at
 step ends only and the impact force peak comes 15-55 ms after release, adaptive runs start
-with a short fine phase (the first 0.2 s at a maximum step of 1e-4 s) and then continue from
+with a short fine phase (the first 0.1 s at a maximum step of 1e-4 s) and then continue from
 where it ended (``updateInitialValues=True``, ``startTime`` set, sensor data appended); the
 phase boundary, recorded twice, is kept once.
 
@@ -60,8 +60,12 @@ DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-10
 MAX_STEP = 0.1
 """Maximum step of adaptive methods after the fine phase [s]."""
-FINE_PHASE_END = 0.2
-"""End of the fine first phase of adaptive runs [s]: covers the impact peak (15-55 ms)."""
+FINE_PHASE_END = 0.1
+"""Default end of the fine first phase of adaptive runs [s]: covers the impact peak (15-55 ms,
+MODEL.md §8).  Against 0.2 s on the 18 paper scenes: peak force unchanged (worst 4.4e-5 from
+the reference either way), max rotation 5.8e-4 deg instead of 2.8e-4 deg, quad 30 mm 89 ms
+instead of 107 ms.  A scene whose peak comes later (a very soft spacer) sets
+``fine_phase_end``."""
 FINE_MAX_STEP = 1e-4
 """Maximum step in the fine phase [s].  Measured on the 18 paper scenes (twin/triple/quad,
 10-60 mm) against a 1e-5 fine phase: 1e-4 moves the peak member force by at most 4.4e-5
@@ -231,6 +235,7 @@ def _histories(model: Model):
 def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
           step: float | None = None, rtol: float | None = None, atol: float | None = None,
           t_end: float = 60.0, timeout: float | None = None,
+          fine_phase_end: float = FINE_PHASE_END,
           options: Mapping[str, Any] | None = None) -> Trajectory:
     """Integrate the Exudyn model of a lumped system from its release state.
 
@@ -251,6 +256,9 @@ def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
         End time [s].
     timeout : float, optional
         Wall-clock limit of the integration [s]; hitting it gives ``Status.TIMEOUT``.
+    fine_phase_end : float
+        Adaptive methods only: until this time [s] the step is capped at
+        :data:`FINE_MAX_STEP`, so that step-end samples resolve the impact peak.
     options : mapping, optional
         Extra Exudyn settings below ``timeIntegration`` by dotted path, e.g.
         ``{"generalizedAlpha.spectralRadius": 0.6}``; recorded in ``settings``.
@@ -267,6 +275,7 @@ def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
     """
     kind = _check_method(method)
     t_end = _positive("t_end", t_end, 60.0)
+    fine_phase_end = _positive("fine_phase_end", fine_phase_end, FINE_PHASE_END)
     if timeout is not None:
         timeout = _positive("timeout", timeout, 0.0)
     options = dict(options or {})
@@ -283,7 +292,7 @@ def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
         atol_v = _positive("atol", atol, DEFAULT_ATOL)
         h = MAX_STEP
         settings = {"uf": uf, "t_end": t_end, "rtol": rtol_v, "atol": atol_v,
-                    "max_step": MAX_STEP, "fine_phase_end": FINE_PHASE_END,
+                    "max_step": MAX_STEP, "fine_phase_end": fine_phase_end,
                     "fine_max_step": FINE_MAX_STEP}
     if options:
         settings["options"] = options
@@ -294,7 +303,7 @@ def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
     model = build(system, uf=uf)
     build_s = time.perf_counter() - started
     ss = _settings(method, kind, rtol_v, atol_v, options)
-    status, message, stats, wall = _run(model, ss, _phases(kind, t_end, h, FINE_PHASE_END), timeout,
+    status, message, stats, wall = _run(model, ss, _phases(kind, t_end, h, fine_phase_end), timeout,
                                         guard=kind == "adaptive")
     times, coords, vels, forces = _histories(model)
     stats["build_s"] = build_s
