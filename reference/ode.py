@@ -37,14 +37,16 @@ class Equations:
         incidence = np.zeros((len(i), n))
         incidence[np.arange(len(i)), i] = 1.0
         incidence[np.arange(len(i)), j] = -1.0
-        # Member k pushes +F e on i and -F e on j: nodal force = incidence^T (F e).
+        # Member k pushes +F e on i and -F e on j: nodal force = incidence^T (F e); its
+        # end-to-end vector r_j - r_i is -incidence @ r.  Matrix products keep the hot path to
+        # a few numpy calls (the system is tiny, so call overhead is what costs).
         setattr_ = object.__setattr__
         setattr_(self, "incidence", incidence)
-        setattr_(self, "i", i)
-        setattr_(self, "j", j)
-        setattr_(self, "inv_mass", 1.0 / s.mass)
-        setattr_(self, "x_ref", s.nominal_x)
-        setattr_(self, "z_ref", s.nominal_z + s.z_shift)
+        setattr_(self, "difference_t", -incidence.T)
+        setattr_(self, "inv_mass", np.tile(1.0 / s.mass, 2))
+        setattr_(self, "reference", np.stack([s.nominal_x, s.nominal_z + s.z_shift]))
+        setattr_(self, "viscous", np.tile(s.structural_damping, 2))
+        setattr_(self, "aero", np.tile(s.aero_damping, 2))
 
 
 def spacer_law(system: LumpedSystem, elongation):
@@ -64,10 +66,16 @@ def spacer_law(system: LumpedSystem, elongation):
     """
     dl = np.asarray(elongation, dtype=float)
     inner = np.abs(dl) < system.critical_elongation
-    force = np.where(inner, system.spacer_cubic * dl**3,
-                     np.sign(dl) * system.spacer_offset + system.spacer_stiffness * dl)
-    tangent = np.where(inner, 3.0 * system.spacer_cubic * dl**2, system.spacer_stiffness)
-    return force, tangent
+    tangent = np.where(inner, 3.0 * system.spacer_cubic * dl * dl, system.spacer_stiffness)
+    return spacer_force(system, dl, inner), tangent
+
+
+def spacer_force(system: LumpedSystem, dl: np.ndarray, inner: np.ndarray | None = None) -> np.ndarray:
+    """F_s(Delta l) alone [N] (the right-hand side needs no tangent); ``inner`` = |dl| < dl_0."""
+    if inner is None:
+        inner = np.abs(dl) < system.critical_elongation
+    return np.where(inner, system.spacer_cubic * dl * dl * dl,
+                    np.sign(dl) * system.spacer_offset + system.spacer_stiffness * dl)
 
 
 def cable_vertical_law(system: LumpedSystem, w):
@@ -86,7 +94,7 @@ def cable_vertical_law(system: LumpedSystem, w):
     w = np.asarray(w, dtype=float)
     if system.cable_law == "polynomial":
         a1, a2, a3 = system.cable_poly.T
-        return a1 * w + a2 * w**2 + a3 * w**3, a1 + 2.0 * a2 * w + 3.0 * a3 * w**2
+        return w * (a1 + w * (a2 + w * a3)), a1 + w * (2.0 * a2 + 3.0 * a3 * w)
     load = np.empty_like(w)
     slope = np.empty_like(w)
     for k, table in enumerate(system.cable_tables):
@@ -111,13 +119,14 @@ def member_kinematics(eq: Equations, q, v):
     ex, ez, length, elongation, rate : numpy.ndarray, shape (..., m)
     """
     n = eq.system.n
-    px = eq.x_ref + q[..., :n]
-    pz = eq.z_ref + q[..., n:]
-    dx = px[..., eq.j] - px[..., eq.i]
-    dz = pz[..., eq.j] - pz[..., eq.i]
-    length = np.hypot(dx, dz)
+    shape = q.shape[:-1] + (2, n)
+    # (..., 2, m): end-to-end vectors r_j - r_i and relative velocities of every member.
+    d = (q.reshape(shape) + eq.reference) @ eq.difference_t
+    dv = v.reshape(shape) @ eq.difference_t
+    dx, dz = d[..., 0, :], d[..., 1, :]
+    length = np.sqrt(dx * dx + dz * dz)
     ex, ez = dx / length, dz / length
-    rate = ex * (v[..., eq.j] - v[..., eq.i]) + ez * (v[..., n + eq.j] - v[..., n + eq.i])
+    rate = ex * dv[..., 0, :] + ez * dv[..., 1, :]
     return ex, ez, length, length - eq.system.rest_length, rate
 
 
@@ -132,24 +141,19 @@ def nodal_forces(eq: Equations, q, v) -> np.ndarray:
     """Generalised force on every coordinate (gravity dropped) [N], shape (2n,)."""
     s = eq.system
     n = s.n
-    x, z, vx, vz = q[:n], q[n:], v[:n], v[n:]
     ex, ez, _, dl, rate = member_kinematics(eq, q, v)
-    fs, _ = spacer_law(s, dl)
-    f = fs + s.spacer_damping * rate
-    load, _ = cable_vertical_law(s, z)
-    d1, d2 = s.structural_damping, s.aero_damping
-    force = np.empty(2 * n)
-    force[:n] = -s.transverse_stiffness * x - d1 * vx - d2 * vx * np.abs(vx) + eq.incidence.T @ (f * ex)
-    force[n:] = -load - d1 * vz - d2 * vz * np.abs(vz) + eq.incidence.T @ (f * ez)
-    return force
+    f = spacer_force(s, dl) + s.spacer_damping * rate
+    load, _ = cable_vertical_law(s, q[n:])
+    spacer = (np.concatenate([f * ex, f * ez]).reshape(2, -1) @ eq.incidence).ravel()
+    elastic = np.concatenate([s.transverse_stiffness * q[:n], load])
+    return spacer - elastic - (eq.viscous + eq.aero * np.abs(v)) * v
 
 
 def rhs(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
     """dy/dt = (v, M^-1 F(q, v)) for scipy's ``solve_ivp``."""
     n2 = 2 * eq.system.n
     q, v = y[:n2], y[n2:]
-    acc = nodal_forces(eq, q, v) * np.tile(eq.inv_mass, 2)
-    return np.concatenate([v, acc])
+    return np.concatenate([v, nodal_forces(eq, q, v) * eq.inv_mass])
 
 
 def force_jacobians(eq: Equations, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -192,7 +196,7 @@ def jacobian(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
     """Analytic d(dy/dt)/dy, shape (4n, 4n), for the implicit scipy methods."""
     n2 = 2 * eq.system.n
     kq, kv = force_jacobians(eq, y[:n2], y[n2:])
-    inv_m = np.tile(eq.inv_mass, 2)[:, None]
+    inv_m = eq.inv_mass[:, None]
     jac = np.zeros((2 * n2, 2 * n2))
     jac[:n2, n2:] = np.eye(n2)
     jac[n2:, :n2] = inv_m * kq
