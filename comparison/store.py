@@ -5,13 +5,16 @@ Layout: ``<root>/<key>.json`` (metrics, status, messages, settings, scene, versi
 canonical JSON of the scene, engine, method, settings and :func:`code_version`, so a changed
 input or changed numerics code is a different key.
 
-Writes are atomic (temporary file in the same directory, then ``os.replace``): the npz first,
-then the JSON, which names the npz's sha256.  A record whose JSON does not parse, has another
-format or key, or whose npz is missing or does not match its hash is treated as missing, and
-the sweep runs it again.
+Writes are atomic (:func:`write_atomic`: temporary file in the same directory, fsync,
+``os.replace``, fsync of the directory): the npz first, then the JSON, which names the npz's
+sha256, so the JSON's presence is the commit point.  A record whose JSON does not parse, has
+another format or key, or whose npz is missing or does not match its hash is treated as missing,
+and the sweep runs it again (its new files replace the old ones).  Temporary files left by a
+killed writer are never read and are removed by :meth:`Store.clean_temporaries`.
 
 Bytes are deterministic: JSON with sorted keys, npz as a zip with fixed timestamps; only the
-wall times differ between two runs of the same inputs.
+wall times (``wall_time_s`` and the :data:`TIMING_STATS` of ``solver_stats``) differ between two
+runs of the same inputs.
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ import json
 import math
 import os
 import platform
+import socket
 import tempfile
+import time
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +56,16 @@ _CODE_FILES = ("comparison/engines.py", "comparison/metrics.py", "comparison/sto
 
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 """Fixed member timestamp, so equal arrays give equal npz bytes."""
+
+TIMING_STATS = ("build_s", "timed_runs_s")
+"""``solver_stats`` entries that are wall-clock times [s]: with ``wall_time_s`` the only stored
+values that differ between two runs of the same inputs."""
+
+STALE_TMP_AGE_S = 3600.0
+"""A temporary file older than this [s] is abandoned whoever wrote it (a record is written in
+milliseconds); younger ones are removed only if their writer, on this host, is dead."""
+_TMP_SEP = "~"
+_TMP_SUFFIX = ".tmp"
 
 
 @functools.lru_cache(maxsize=1)
@@ -94,9 +109,17 @@ def run_key(scene: Scene, spec: MethodSpec) -> str:
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
+
+    The bytes go to a temporary file beside ``path`` (named after this host and process, so
+    :meth:`Store.clean_temporaries` can tell an abandoned one from one being written), are
+    fsynced, and the file is renamed over ``path``; the directory is then fsynced so the
+    rename itself survives a power cut.  A process killed at any point leaves either the old
+    file or the new one, plus at most one stray temporary file.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    prefix = f".{path.name}{_TMP_SEP}{socket.gethostname()}{_TMP_SEP}{os.getpid()}{_TMP_SEP}"
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=_TMP_SUFFIX)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
@@ -110,6 +133,43 @@ def write_atomic(path: Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    _fsync_directory(path.parent)
+
+
+def _fsync_directory(directory: Path) -> None:
+    # POSIX only: Windows cannot open a directory, and its rename is journalled anyway.
+    if os.name != "posix":
+        return
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    except OSError:
+        # Some network and FUSE filesystems refuse a directory fsync; the rename is still
+        # atomic there, only its durability across a power cut is up to the server.
+        pass
+    finally:
+        os.close(fd)
+
+
+def _is_abandoned(tmp: Path, now: float) -> bool:
+    """True if no live writer can still rename this temporary file."""
+    try:
+        age = now - tmp.stat().st_mtime
+    except FileNotFoundError:  # its writer renamed it meanwhile
+        return False
+    if age > STALE_TMP_AGE_S:
+        return True
+    parts = tmp.name[: -len(_TMP_SUFFIX)].split(_TMP_SEP)
+    if len(parts) != 4 or parts[1] != socket.gethostname() or os.name != "posix":
+        # Another host's writer (shared filesystem) cannot be asked: only age can tell.
+        return False
+    try:
+        os.kill(int(parts[2]), 0)
+    except ProcessLookupError:
+        return True
+    except (ValueError, PermissionError):  # PermissionError: alive, another user's
+        return False
+    return False
 
 
 @dataclass(frozen=True)
@@ -338,6 +398,27 @@ class Store:
                 "record": record.to_json_dict()}
         text = json.dumps(meta, sort_keys=True, indent=1, allow_nan=True) + "\n"
         write_atomic(self._json_path(record.key), text.encode("utf-8"))
+
+    def clean_temporaries(self) -> int:
+        """Remove the temporary files that killed writers left behind.
+
+        Readers never look at them (they match no ``<key>.json``); removing them only keeps the
+        directory tidy.  A file another live process is writing is left alone.
+
+        Returns
+        -------
+        int
+            Number of files removed.
+        """
+        if not self.root.is_dir():
+            return 0
+        now = time.time()
+        removed = 0
+        for tmp in self.root.glob(f".*{_TMP_SUFFIX}"):
+            if _is_abandoned(tmp, now):
+                tmp.unlink(missing_ok=True)
+                removed += 1
+        return removed
 
     def keys(self) -> Iterator[str]:
         """Keys of the JSON files present (valid or not), sorted."""

@@ -16,16 +16,28 @@ A task whose key is already in the store is not run again.  Runs go to a
 ``get_executor()``...), or none at all with ``workers=1`` (in-process, in order).
 A run that raises becomes an ``"error"`` record with the exception text; the batch goes on and
 the run is retried next time (error records are never stored).
+
+Records are written by the process that calls :func:`run_sweep`, as each future finishes;
+workers only compute and return the record, so a cluster's workers need no access to the store.
+A sweep killed at any moment loses at most the runs in flight: rerun it and it does only those.
+
+:func:`use_executor` sets the executor for every sweep started inside it, for studies (the
+work-precision chart, the stability map) that call :func:`run_sweep` themselves::
+
+    with use_executor(client.get_executor()):
+        run_stability("quad", store=store)
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import sys
 import time
 import traceback
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
 from tqdm import tqdm
 
@@ -120,6 +132,26 @@ def error_record(task: Task, message: str) -> RunRecord:
         versions=package_versions(), code_version=code_version(), histories=None)
 
 
+_DEFAULT_EXECUTOR: contextvars.ContextVar[Executor | None] = contextvars.ContextVar(
+    "sweep_executor", default=None)
+
+
+@contextlib.contextmanager
+def use_executor(executor: Executor | None) -> Iterator[Executor | None]:
+    """Run every :func:`run_sweep` inside the block on ``executor`` unless it is given its own.
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor or None
+        None leaves the default (local processes) in place.
+    """
+    token = _DEFAULT_EXECUTOR.set(executor)
+    try:
+        yield executor
+    finally:
+        _DEFAULT_EXECUTOR.reset(token)
+
+
 def _progress_bar(total: int, progress: bool | None) -> tqdm:
     # Auto mode: a bar only for a person watching a terminal, never in logs or pipes.
     enabled = sys.stderr.isatty() if progress is None else progress
@@ -138,8 +170,8 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
         From :func:`plan`; duplicates (same key) are run once.
     store : Store
     executor : concurrent.futures.Executor, optional
-        Where runs go; not shut down here.  Default: a ``ProcessPoolExecutor`` of ``workers``
-        processes, or in-process when ``workers == 1``.
+        Where runs go; not shut down here.  Default: the one set by :func:`use_executor`, else a
+        ``ProcessPoolExecutor`` of ``workers`` processes, or in-process when ``workers == 1``.
     workers : int, optional
         Processes of the default executor (default: the executor's own default, the CPU count).
     progress : bool, optional
@@ -153,6 +185,9 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
     SweepResult
     """
     start = time.perf_counter()
+    if executor is None:
+        executor = _DEFAULT_EXECUTOR.get()
+    store.clean_temporaries()
     found: dict[str, RunRecord] = {}
     pending: dict[str, Task] = {}
     for task in tasks:
