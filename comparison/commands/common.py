@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+from concurrent.futures import Executor
+from typing import Iterator
 
 from comparison.engines import DEFAULT_METHODS, ENGINES, MethodSpec, check_spec
 from comparison.errors import ArgumentError
+from comparison.sweep import use_executor
 from reference.scene import BUNDLES, Scene, from_toml, parse_value, preset
 
 
@@ -80,3 +84,37 @@ def spec_from_args(args: argparse.Namespace) -> MethodSpec:
     spec = MethodSpec(engine, args.method or DEFAULT_METHODS[engine], settings)
     check_spec(spec)
     return spec
+
+
+def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
+    """--scheduler ADDRESS: run the sweep on a Dask cluster instead of local processes."""
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="Dask scheduler, e.g. tcp://10.0.0.5:8786: runs go to its workers, "
+                             "the store stays here (needs the cluster extra)")
+
+
+def check_workers(args: argparse.Namespace) -> None:
+    """--workers must be >= 1, and means nothing on a cluster (its workers are its own)."""
+    if args.workers is not None and args.workers < 1:
+        raise ArgumentError(f"--workers = {args.workers}: must be >= 1")
+    if args.workers is not None and args.scheduler:
+        raise ArgumentError(f"--workers = {args.workers}: not used with --scheduler (the "
+                            "cluster's workers run the sweep); drop one of them")
+
+
+@contextlib.contextmanager
+def sweep_executor(args: argparse.Namespace) -> Iterator[Executor | None]:
+    """Every sweep inside the block runs on the ``--scheduler`` cluster, if one was given.
+
+    Raises
+    ------
+    ArgumentError
+        Dask missing or the scheduler unreachable (from :func:`comparison.cluster.dask_executor`).
+    """
+    if not args.scheduler:
+        yield None
+        return
+    from comparison.cluster import dask_executor  # dask only when asked for
+
+    with dask_executor(args.scheduler) as executor, use_executor(executor):
+        yield executor

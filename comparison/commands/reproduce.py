@@ -4,7 +4,9 @@ Twin, triple and quad at 10, 20, ..., 60 mm ice, each with every ``--method`` (d
 reference:LSODA and multibody:DOPRI5 at their default settings).  Runs are stored under
 ``--store`` as they finish, so a rerun only does missing work.  Writes Fig. 5-7, a time-history
 overlay, results.csv, agreement.csv, report.md and report.html into ``--out``.
-Exit 0 if the engines agree on every scene, 1 if not, 3 if a run failed, 2 on bad input.
+``--scheduler ADDRESS`` runs the sweep on a Dask cluster (same store, same resume).
+Exit 0 if the engines agree on every scene, 1 if not, 3 if a run failed or timed out, 2 on bad
+input.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import time
 from pathlib import Path
 
 from comparison import plots
+from comparison.commands.common import add_cluster_arguments, check_workers, sweep_executor
 from comparison.commands.compare import add_tolerance_arguments, parse_spec, tolerances_from_args
 from comparison.engines import DEFAULT_METHODS, MethodSpec
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
@@ -89,29 +92,39 @@ def register(sub) -> None:
                         "multibody:DOPRI5 at default settings)")
     p.add_argument("--t-end", type=float,
                    help="end time of every run [s] (default: the engines' default, 60 s)")
+    p.add_argument("--timeout", type=float,
+                   help="wall-clock limit per run [s]; a run that hits it is stored as 'timeout' "
+                        "and the command exits 3 (default: none)")
+    add_cluster_arguments(p)
     p.add_argument("--history-scene", metavar="BUNDLE:MM",
                    help="scene of the time-history overlay (default quad:40, else the last scene)")
     add_tolerance_arguments(p)
     p.set_defaults(func=main)
 
 
-def _specs(args) -> list[MethodSpec]:
+def specs_from_args(args) -> list[MethodSpec]:
+    """Every --method (default both engines' defaults), with --t-end and --timeout applied.
+
+    Used by every sweep-type command whose runs are ``--method`` specs.
+    """
     specs = [parse_spec(t) for t in args.method] or [MethodSpec(e, m, {})
                                                      for e, m in DEFAULT_METHODS.items()]
-    if args.t_end is not None:
-        if not (math.isfinite(args.t_end) and args.t_end > 0):
-            raise ArgumentError(f"--t-end = {args.t_end!r}: must be a finite number > 0")
-        specs = [MethodSpec(s.engine, s.method, {**s.settings, "t_end": args.t_end}) for s in specs]
+    for flag, name in (("--t-end", "t_end"), ("--timeout", "timeout")):
+        value = getattr(args, name)
+        if value is None:
+            continue
+        if not (math.isfinite(value) and value > 0):
+            raise ArgumentError(f"{flag} = {value!r}: must be a finite number > 0")
+        specs = [MethodSpec(s.engine, s.method, {**s.settings, name: value}) for s in specs]
     return specs
 
 
 def main(args: argparse.Namespace) -> int:
     """Sweep, compare, plot, report; exit 1 on disagreement, 3 if a run failed."""
     bundles, thicknesses = _bundles(args.bundles), _thicknesses(args.thicknesses)
-    specs = _specs(args)
+    specs = specs_from_args(args)
     tolerances = tolerances_from_args(args)
-    if args.workers is not None and args.workers < 1:
-        raise ArgumentError(f"--workers = {args.workers}: must be >= 1")
+    check_workers(args)
     grid = [(b, t) for b in bundles for t in thicknesses]
     if args.history_scene:
         history = _history_scene(args.history_scene)
@@ -126,8 +139,9 @@ def main(args: argparse.Namespace) -> int:
     store = Store(args.store if args.store is not None else out / "store")
     scenes = [preset(b).with_({"ice.thickness": t / 1000.0}) for b, t in grid]
     start = time.perf_counter()
-    sweep = run_sweep(plan(scenes, specs), store, workers=args.workers,
-                      progress=False if args.no_progress else None)
+    with sweep_executor(args):
+        sweep = run_sweep(plan(scenes, specs), store, workers=args.workers,
+                          progress=False if args.no_progress else None)
     records = list(sweep.records)
     scene_agreements = agreements(records, tolerances)
 

@@ -1,4 +1,7 @@
-"""``spacer-xcheck stability``: step size x ice thickness map of the fixed-step methods."""
+"""``spacer-xcheck stability``: step size x ice thickness map of the fixed-step methods.
+
+``--scheduler ADDRESS`` runs the map on a Dask cluster (same store, same resume).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +10,7 @@ from pathlib import Path
 
 from reference.scene import BUNDLES
 
+from comparison.commands.common import add_cluster_arguments, check_workers, sweep_executor
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.store import Store
 
@@ -22,6 +26,7 @@ def register(sub) -> None:
                    help="relative error of an 'accurate' run (default 0.01)")
     p.add_argument("--timeout", type=float, default=60.0, help="wall-clock limit per run [s]")
     p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    add_cluster_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="3 steps x 2 thicknesses, t_end 0.3 s (for tests)")
     p.set_defaults(func=main)
@@ -37,14 +42,17 @@ def main(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not (0 < value < float("inf")):
             raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    check_workers(args)
     if args.quick:
         steps, ice, t_end = (1e-4, 3e-3, 1e-1), (20.0, 60.0), args.t_end or 0.3
     else:
         steps, ice, t_end = DEFAULT_STEPS, DEFAULT_ICE_MM, args.t_end or DEFAULT_T_END
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = run_stability(args.bundle, steps=steps, ice_mm=ice, t_end=t_end, tol=args.tol,
-                           timeout=args.timeout, store=Store(out / "store"), workers=args.workers)
+    with sweep_executor(args):
+        result = run_stability(args.bundle, steps=steps, ice_mm=ice, t_end=t_end, tol=args.tol,
+                               timeout=args.timeout, store=Store(out / "store"),
+                               workers=args.workers)
     write_csv(result, out / "stability.csv", out / "stability_runs.csv")
     plot_stability(result, out / f"stability_{args.bundle}.png")
     text = summary_markdown(result)

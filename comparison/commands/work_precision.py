@@ -1,11 +1,15 @@
-"""``spacer-xcheck work-precision``: error against wall time for every method of both engines."""
+"""``spacer-xcheck work-precision``: error against wall time for every method of both engines.
+
+``--scheduler ADDRESS`` runs the points on a Dask cluster; the timings are then the workers'.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from comparison.commands.common import add_scene_arguments, scene_from_args
+from comparison.commands.common import (add_cluster_arguments, add_scene_arguments,
+                                        check_workers, scene_from_args, sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.store import Store
 
@@ -20,6 +24,7 @@ def register(sub) -> None:
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
     p.add_argument("--timeout", type=float, default=20.0, help="wall-clock limit per run [s]")
     p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    add_cluster_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="2 points per method, t_end 1 s, 1 timing (for tests)")
     p.set_defaults(func=main)
@@ -37,12 +42,14 @@ def main(args: argparse.Namespace) -> int:
             raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
     if args.timings < 1:
         raise ArgumentError(f"--timings = {args.timings}: must be >= 1")
+    check_workers(args)
     t_end, timings = (min(args.t_end, 1.0), 1) if args.quick else (args.t_end, args.timings)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = run_work_precision(scene, t_end=t_end, quick=args.quick, n_timings=timings,
-                                timeout=args.timeout, store=Store(out / "store"),
-                                workers=args.workers)
+    with sweep_executor(args):
+        result = run_work_precision(scene, t_end=t_end, quick=args.quick, n_timings=timings,
+                                    timeout=args.timeout, store=Store(out / "store"),
+                                    workers=args.workers)
     stem = f"{scene.bundle}_{scene['ice.thickness'] * 1000:g}mm"
     write_csv(result, out / "work_precision.csv")
     plot_work_precision(result, out / f"work_precision_{stem}.png")

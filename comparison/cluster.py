@@ -1,0 +1,67 @@
+"""Sweeps on a Dask distributed cluster, through its ``concurrent.futures`` executor.
+
+``dask.distributed`` is imported only here and only when a scheduler address is given, so the
+cluster extra (``pip install -e '.[cluster]'``) stays optional.  The workers only compute: each
+returns its :class:`comparison.store.RunRecord` to the submitting process, which writes the
+store (:func:`comparison.sweep.run_sweep`), so the store needs to be reachable from the
+submitting machine only.  The workers need this package installed at the same version.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from concurrent.futures import Executor
+from typing import Iterator
+
+from comparison.errors import ArgumentError
+
+CONNECT_TIMEOUT_S = 10.0
+"""How long to wait for the scheduler before giving up [s]: long enough for a busy scheduler on
+a loaded login node, short enough that a typo in the address fails fast."""
+
+INSTALL_HINT = "install the cluster extra: pip install -e '.[cluster]'"
+
+
+@contextlib.contextmanager
+def dask_executor(address: str, *, connect_timeout_s: float | None = None) -> Iterator[Executor]:
+    """Connect to a Dask scheduler and yield its executor; close the connection afterwards.
+
+    Parameters
+    ----------
+    address : str
+        Scheduler address, e.g. ``tcp://10.0.0.5:8786``.
+    connect_timeout_s : float, optional
+        Connection timeout [s]; default :data:`CONNECT_TIMEOUT_S`.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+        ``Client.get_executor(pure=False)``: every submission runs (Dask must not hand back a
+        result it still holds from an earlier identical submission, e.g. an error record the
+        user wants retried).
+
+    Raises
+    ------
+    ArgumentError
+        If dask.distributed is not installed, the address is malformed or the scheduler cannot
+        be reached in time (one line each: the CLI prints it and exits 2).
+    """
+    timeout = CONNECT_TIMEOUT_S if connect_timeout_s is None else connect_timeout_s
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ArgumentError(f"--scheduler {address!r}: dask.distributed is not installed; "
+                            f"{INSTALL_HINT}") from None
+    try:
+        client = Client(address, timeout=timeout, set_as_default=False)
+    except Exception as exc:  # noqa: BLE001 - see below
+        # Anything: besides OSError/TimeoutError/ValueError, a server that is not a Dask
+        # scheduler answers the handshake with bytes Dask misreads (seen: a MemoryError from a
+        # garbage frame length).  Dask's texts run over several lines; the CLI promises one.
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ArgumentError(f"--scheduler {address!r}: cannot connect within {timeout:g} s "
+                            f"({reason})") from None
+    try:
+        yield client.get_executor(pure=False)
+    finally:
+        client.close()
