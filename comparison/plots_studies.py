@@ -55,8 +55,15 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
                 style = dict(color=colors[k % len(colors)], marker=_MARKERS[k % len(_MARKERS)],
                              linestyle=_VARIANT_STYLE[line.variant])
                 good = [p for p in pts if p.ok and math.isfinite(p.errors[measure])]
-                ax.plot([max(p.errors[measure], ERROR_FLOOR) for p in good],
-                        [p.time_s for p in good], label=line.label, markersize=5, **style)
+                # Below the reference's noise floor an error is not resolved: draw it at the
+                # floor with an open marker, meaning "at or below".
+                floor = max(result.noise_floor(measure), ERROR_FLOOR)
+                xs = [max(p.errors[measure], floor) for p in good]
+                ax.plot(xs, [p.time_s for p in good], label=line.label, markersize=5, **style)
+                low = [(x, p.time_s) for x, p in zip(xs, good) if p.errors[measure] < floor]
+                if low:
+                    ax.plot(*zip(*low), linestyle="none", marker=style["marker"], markersize=5,
+                            markerfacecolor="white", markeredgecolor=style["color"])
                 for p in pts:
                     if not p.ok and math.isfinite(p.time_s):
                         ax.plot(1.0, p.time_s, "x", color="red", markersize=8, mew=2,
@@ -71,15 +78,22 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
             ax.set_title(f"{engine} engine: {ERROR_MEASURES[measure]}"
                          + (f"  ({n_failed} failed: red x at right edge)" if n_failed else ""),
                          fontsize=10)
-            if row == 0:
+            ax.axvline(max(result.noise_floor(measure), ERROR_FLOOR), color="0.5", linestyle=":",
+                       linewidth=1)
+            if row == len(measures) - 1:  # one legend per engine, below the panels, off the data
                 handles, labels = ax.get_legend_handles_labels()
-                handles.append(Line2D([], [], color="red", marker="x", linestyle="none", mew=2))
-                labels.append("failed / timed out (no error)")
-                ax.legend(handles, labels, fontsize=7, ncol=2, loc="upper right")
+                handles += [Line2D([], [], color="red", marker="x", linestyle="none", mew=2),
+                            Line2D([], [], color="0.3", marker="o", markerfacecolor="white",
+                                   linestyle="none"),
+                            Line2D([], [], color="0.5", linestyle=":")]
+                labels += ["failed / timed out (no error)", "error at or below the noise floor",
+                           "noise floor (10 x reference uncertainty)"]
+                ax.legend(handles, labels, fontsize=8, ncol=2, loc="upper center",
+                          bbox_to_anchor=(0.5, -0.22), frameon=False)
     sc = result.scene
     fig.suptitle(f"Work-precision, {sc.bundle} bundle, {sc['ice.thickness'] * 1000:g} mm ice, "
-                 f"t_end = {result.t_end:g} s (reference {result.reference.record.label} "
-                 f"rtol 1e-12; errors < {ERROR_FLOOR:g} drawn at {ERROR_FLOOR:g})", fontsize=12)
+                 f"t_end = {result.t_end:g} s (converged reference: {result.reference.record.label} "
+                 "rtol 1e-12)", fontsize=12)
     fig.tight_layout(rect=(0, 0, 1, 0.98))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)

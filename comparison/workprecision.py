@@ -70,6 +70,10 @@ ROUND_OFF = 1e-13
 """Relative errors below this are round-off agreement, not integration error (static rotation:
 every run that ends near rest finds the same equilibrium)."""
 
+NOISE_FACTOR = 10.0
+"""An error is resolved only if it is at least this many times the reference's own uncertainty
+(check run vs reference); smaller ones are reported as "at or below the noise floor"."""
+
 WARMUP_T_END_S = 0.05
 """End time of the warm-up run before the timed runs [s] (imports, caches, first calls)."""
 
@@ -395,10 +399,16 @@ class WorkPrecisionResult:
     n_timings: int
     wall_time_s: float
 
+    def noise_floor(self, measure: str) -> float:
+        """Smallest error the reference can resolve [-]: :data:`NOISE_FACTOR` x its uncertainty,
+        at least :data:`ROUND_OFF`.  Errors below it are drawn at it as "<= floor"."""
+        return max(ROUND_OFF, NOISE_FACTOR * self.reference.uncertainty[measure])
+
     def smallest_error(self, measure: str) -> float:
-        """Smallest finite error above round-off (:data:`ROUND_OFF`) of any point [-] (NaN if none)."""
+        """Smallest resolved error (at or above :meth:`noise_floor`) of any point [-] (NaN if none)."""
+        floor = self.noise_floor(measure)
         errs = [p.errors[measure] for p in self.points
-                if p.ok and math.isfinite(p.errors[measure]) and p.errors[measure] > ROUND_OFF]
+                if p.ok and math.isfinite(p.errors[measure]) and p.errors[measure] >= floor]
         return min(errs) if errs else math.nan
 
     def convergence_ratio(self, measure: str) -> float:
@@ -523,18 +533,20 @@ def summary_markdown(result: WorkPrecisionResult) -> str:
            f"Reference: {ref.record.label} rtol {REFERENCE_RTOL:g}; check run rtol "
            f"{CHECK_RTOL:g}.  Time = min of up to {result.n_timings} integrations after a "
            f"warm-up; study wall time {result.wall_time_s:.0f} s.", "",
-           "| measure | reference uncertainty (check vs reference) | smallest error plotted "
-           "| ratio |", "|---|---|---|---|"]
+           "| measure | reference uncertainty (check vs reference) | noise floor "
+           f"({NOISE_FACTOR:g} x uncertainty) | smallest resolved error plotted | ratio |",
+           "|---|---|---|---|---|"]
     for m, label in ERROR_MEASURES.items():
-        out.append(f"| {label} | {ref.uncertainty[m]:.2e} | {result.smallest_error(m):.2e} | "
+        out.append(f"| {label} | {ref.uncertainty[m]:.2e} | {result.noise_floor(m):.2e} | "
+                   f"{result.smallest_error(m):.2e} | "
                    f"{result.convergence_ratio(m):.2g} |")
     ratios = {m: result.convergence_ratio(m) for m in ERROR_MEASURES}
-    bad = [ERROR_MEASURES[m] for m, r in ratios.items() if r >= 0.1]
+    bad = [ERROR_MEASURES[m] for m, r in ratios.items() if r > 1.0 / NOISE_FACTOR]
     flat = [ERROR_MEASURES[m] for m, r in ratios.items() if math.isnan(r)]
-    out += ["", ("The reference is converged: where errors exceed round-off its uncertainty is "
-                 "below 0.1 of the smallest error plotted." if not bad else
-                 "**Not proven converged** for: " + ", ".join(bad)
-                 + " (ratio >= 0.1: the smallest errors there are at the reference's noise).")
+    out += ["", ("The reference is converged: its uncertainty is at most "
+                 f"1/{NOISE_FACTOR:g} of every resolved error; smaller errors are drawn at the "
+                 "noise floor as open markers (\"at or below\")." if not bad else
+                 "**Not proven converged** for: " + ", ".join(bad) + ".")
             + (" Every point agrees to round-off on: " + ", ".join(flat) + "." if flat else "")
             + f" Against the tightest summary level ({min(ACCURACY_LEVELS):g}) the largest "
             f"uncertainty is {max(ref.uncertainty.values()) / min(ACCURACY_LEVELS):.1g} of it.",

@@ -53,6 +53,11 @@ def test_small_study_keeps_failed_points(tmp_path):
     lsoda = sorted((p for p in good if p.line.method == "LSODA"), key=lambda p: -p.value)
     assert lsoda[1].errors["peak_force"] < lsoda[0].errors["peak_force"]
     assert result.convergence_ratio("peak_force") < 0.1
+    # Errors are resolved only above 10x the reference's own uncertainty, never below it.
+    for measure in ("peak_force", "max_rotation", "rms_state"):
+        floor = result.noise_floor(measure)
+        assert floor >= 10 * result.reference.uncertainty[measure] and floor >= 1e-13
+        assert not result.smallest_error(measure) < floor
     assert result.cheapest("reference", 1e-2) is not None
     write_csv(result, tmp_path / "wp.csv")
     rows = list(csv.DictReader(open(tmp_path / "wp.csv")))
