@@ -15,7 +15,8 @@ A task whose key is already in the store is not run again.  Runs go to a
 ``Executor`` passed in (a ``ThreadPoolExecutor``, a Dask client's
 ``get_executor()``...), or none at all with ``workers=1`` (in-process, in order).
 A run that raises becomes an ``"error"`` record with the exception text; the batch goes on and
-the run is retried next time (error records are never stored).
+the run is retried next time (error records are never stored).  So does a record computed by
+another code version (a cluster worker with another checkout).
 
 Records are written by the process that calls :func:`run_sweep`, as each future finishes;
 workers only compute and return the record, so a cluster's workers need no access to the store.
@@ -201,6 +202,12 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
     n_cached = len(found)
 
     def finish(record: RunRecord) -> None:
+        if record.status != "error" and record.code_version != code_version():
+            # A cluster worker with another checkout would file its numbers under this
+            # code's key; the store would then serve them as this code's results.
+            record = error_record(pending[record.key], f"worker ran code {record.code_version}, "
+                                  f"this sweep is {code_version()}: install the same version "
+                                  "on every worker")
         if record.status != "error":
             store.put(record)
         found[record.key] = record

@@ -1,5 +1,6 @@
 """Sweep runner and run store: keys, resume, corrupt records, atomic and deterministic writes."""
 
+import dataclasses
 import json
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -175,3 +176,16 @@ def test_compact_histories_full_start_and_a_shared_late_grid():
     np.testing.assert_array_equal(a.times[a.times > 0.2], b.times[b.times > 0.2])
     assert np.count_nonzero(a.times > 0.2) == 2980 and a.times[-1] == 30.0
     np.testing.assert_allclose(a.rotation_deg, np.sin(a.times), atol=1e-5)
+
+
+def other_code_worker(task):
+    """A worker whose checkout differs from the submitter's (e.g. a stale cluster node)."""
+    return dataclasses.replace(run_task(task), code_version="0.0.0+stale")
+
+
+def test_a_record_from_other_code_is_an_error_and_not_stored(tmp_path):
+    store = Store(tmp_path)
+    result = run_sweep(_tasks(), store, workers=1, worker=other_code_worker, progress=False)
+    assert [r.status for r in result.records] == ["error", "error"]
+    assert "worker ran code 0.0.0+stale" in result.records[0].message
+    assert list(store.keys()) == []
