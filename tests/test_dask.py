@@ -19,7 +19,7 @@ SWEEP = ["sweep", "--bundle", "quad", "--vary", "ice.thickness=0.02,0.04", "--me
 @pytest.fixture(scope="module")
 def scheduler():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:  # any free port
         yield cluster.scheduler_address
 
 
