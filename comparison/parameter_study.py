@@ -18,7 +18,6 @@ one is compared with it (:func:`comparison.report.agreements`).
 
 from __future__ import annotations
 
-import csv
 import itertools
 import json
 from dataclasses import dataclass
@@ -27,8 +26,8 @@ from typing import Any, Sequence
 
 from comparison.agreement import Tolerances
 from comparison.engines import MethodSpec
-from comparison.metrics import METRIC_KEYS
-from comparison.report import SceneAgreement, agreements, render_markdown
+from comparison.report import (SceneAgreement, agreements, render_markdown, write_agreement_rows,
+                               write_results_rows)
 from comparison.store import RunRecord, Store
 from comparison.sweep import plan, run_sweep
 from reference.scene import Scene, SceneError
@@ -151,37 +150,15 @@ def run_study(axes: Sequence[Axis], points: Sequence[GridPoint], specs: Sequence
 
 def write_results_csv(study: StudyResult, path: Path) -> None:
     """One row per run: the varied keys, engine, method, every §8 metric, wall time, status."""
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow([*(a.key for a in study.axes), "engine", "method", *METRIC_KEYS,
-                    "wall_time_s", "status"])
-        for i, r in enumerate(study.records):
-            w.writerow([*study.point_of(i).values, r.engine, r.method,
-                        *(r.metrics[k] for k in METRIC_KEYS), f"{r.wall_time_s:.3f}", r.status])
+    write_results_rows(path, [a.key for a in study.axes],
+                       [(study.point_of(i).values, r) for i, r in enumerate(study.records)])
 
 
 def write_agreement_csv(study: StudyResult, path: Path) -> None:
     """One row per point and compared pair: each metric's differences and verdict, histories."""
-    header = [a.key for a in study.axes] + ["baseline", "other"]
-    for k in METRIC_KEYS:
-        header += [f"{k}_abs_diff", f"{k}_rel_diff", f"{k}_verdict"]
-    header += ["histories_verdict", "histories_failed", "verdict"]
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(header)
-        for point, s in zip(study.points, study.scene_agreements):
-            failed = f"run failed: {' '.join(s.failed)}" if s.failed else ""
-            if not s.pairs:
-                w.writerow([*point.values, study.specs[0].label, "",
-                            *[""] * (3 * len(METRIC_KEYS)), "", "", failed or s.verdict])
-            for p in s.pairs:
-                row = [*point.values, p.baseline, p.other]
-                for d in p.metrics:
-                    row += [d.abs_diff, d.rel_diff, d.verdict]
-                bad = [h.name for h in p.histories if not h.passed]
-                row += ["fail" if bad else "pass", " ".join(bad),
-                        failed or ("agree" if p.passed else "disagree")]
-                w.writerow(row)
+    write_agreement_rows(path, [a.key for a in study.axes],
+                         [(p.values, s) for p, s in zip(study.points, study.scene_agreements)],
+                         baseline=study.specs[0].label)
 
 
 def format_value(value: Any) -> str:

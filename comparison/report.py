@@ -15,7 +15,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
 
 from comparison.agreement import PairAgreement, Tolerances, compare_pair
 from comparison.metrics import METRIC_KEYS
@@ -294,35 +294,56 @@ def varying_scene_keys(records: Sequence[RunRecord]) -> list[str]:
 def write_results_csv(records: Sequence[RunRecord], path: Path) -> None:
     """One row per run: the varying scene keys, engine, method, every §8 metric, wall time, status."""
     keys = varying_scene_keys(records)
+    write_results_rows(path, keys, [([r.scene[k] for k in keys], r) for r in records])
+
+
+def write_results_rows(path: Path, columns: Sequence[str],
+                       rows: Iterable[tuple[Sequence[Any], RunRecord]]) -> None:
+    """results.csv: per run its identifying ``columns`` values, engine, method, metrics, status.
+
+    Shared by ``reproduce`` (varying scene keys) and ``sweep`` (the varied keys).
+    """
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow([*keys, "engine", "method", *METRIC_KEYS, "wall_time_s", "status"])
-        for r in records:
-            w.writerow([*(r.scene[k] for k in keys), r.engine, r.method,
+        w.writerow([*columns, "engine", "method", *METRIC_KEYS, "wall_time_s", "status"])
+        for values, r in rows:
+            w.writerow([*values, r.engine, r.method,
                         *(r.metrics[k] for k in METRIC_KEYS), f"{r.wall_time_s:.3f}", r.status])
 
 
 def write_agreement_csv(scenes: Sequence[SceneAgreement], path: Path) -> None:
     """One row per scene and compared pair: every metric's differences and verdict, histories."""
-    header = ["bundle", "ice_mm", "baseline", "other"]
+    write_agreement_rows(path, ["bundle", "ice_mm"], [([s.bundle, s.ice_mm], s) for s in scenes])
+
+
+def write_agreement_rows(path: Path, columns: Sequence[str],
+                         rows: Iterable[tuple[Sequence[Any], SceneAgreement]],
+                         baseline: str = "") -> None:
+    """agreement.csv: per scene (identified by ``columns`` values) and compared pair, every
+    metric's differences and verdict and the history verdict.
+
+    A scene without pairs (one method, or its runs failed) gets one row saying why;
+    ``baseline`` names the method in that row.  Shared by ``reproduce`` and ``sweep``.
+    """
+    header = [*columns, "baseline", "other"]
     for k in METRIC_KEYS:
         header += [f"{k}_abs_diff", f"{k}_rel_diff", f"{k}_verdict"]
     header += ["histories_verdict", "histories_failed", "verdict"]
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(header)
-        for s in scenes:
-            if s.failed and not s.pairs:
-                w.writerow([s.bundle, s.ice_mm, "", "", *[""] * (3 * len(METRIC_KEYS)), "", "",
-                            f"run failed: {' '.join(s.failed)}"])
+        for values, s in rows:
+            failed = f"run failed: {' '.join(s.failed)}" if s.failed else ""
+            if not s.pairs:
+                w.writerow([*values, baseline, "", *[""] * (3 * len(METRIC_KEYS)), "", "",
+                            failed or s.verdict])
             for p in s.pairs:
-                row = [s.bundle, s.ice_mm, p.baseline, p.other]
+                row = [*values, p.baseline, p.other]
                 for m in p.metrics:
                     row += [m.abs_diff, m.rel_diff, m.verdict]
                 bad = [h.name for h in p.histories if not h.passed]
-                verdict = ("run failed: " + " ".join(s.failed) if s.failed
-                           else "agree" if p.passed else "disagree")
-                row += ["fail" if bad else "pass", " ".join(bad), verdict]
+                row += ["fail" if bad else "pass", " ".join(bad),
+                        failed or ("agree" if p.passed else "disagree")]
                 w.writerow(row)
 
 
