@@ -40,6 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     except BAD_INPUT_ERRORS as exc:
         sys.stderr.write(f"spacer-xcheck {args.command}: error: {exc}\n")
         return EXIT_BAD_INPUT
+    except OSError as exc:  # an output or store path that cannot be created or written
+        where = f"{exc.filename}: " if exc.filename else ""
+        sys.stderr.write(f"spacer-xcheck {args.command}: error: {where}{exc.strerror or exc}\n")
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         sys.stderr.write("spacer-xcheck: interrupted\n")
         return 130

@@ -16,7 +16,7 @@ import numpy as np
 
 from comparison.metrics import compute_metrics
 from reference.lumping import LumpedSystem, lump
-from reference.result import Status, Trajectory
+from reference.result import Trajectory
 from reference.scene import Scene
 
 ENGINES = ("reference", "multibody")
@@ -141,6 +141,3 @@ def run(scene: Scene, spec: MethodSpec, *, system: LumpedSystem | None = None) -
     return RunOutcome(scene, spec, system, trajectory, static_q, static_f, static_message,
                       metrics, time.perf_counter() - start)
 
-
-__all__ = ["ENGINES", "DEFAULT_METHODS", "EngineError", "MethodSpec", "RunOutcome", "Status",
-           "check_spec", "parse_method", "run"]

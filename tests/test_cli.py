@@ -83,3 +83,13 @@ def test_missing_exudyn_is_bad_input_not_a_traceback():
     assert done.returncode == 2, done.stderr
     assert "needs exudyn" in done.stderr and "Traceback" not in done.stderr
     assert done.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("command", [["reproduce"], ["stability", "--bundle", "quad", "--quick"],
+                                     ["work-precision", "--bundle", "quad", "--ice-mm", "40", "--quick"]])
+def test_unwritable_output_directory_is_one_line_exit_2(capsys, tmp_path, command):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    code, _, err = _run(capsys, *command, "--out", str(blocker / "out"))
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert str(blocker) in err
