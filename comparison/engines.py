@@ -8,6 +8,7 @@ The multibody engine (and with it exudyn) is imported only when asked for.
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -99,12 +100,28 @@ def _engine_module(engine: str):
     raise EngineError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
 
 
+CHOICES = {"jac": ("analytic", "fd"), "uf": ("symbolic", "python")}
+"""Settings with a fixed set of values (the reference Jacobian, the multibody user functions)."""
+
+
 def check_spec(spec: MethodSpec) -> None:
-    """Raise EngineError on an unknown method, before any solve starts."""
+    """Raise EngineError on an unknown method or setting, before any solve starts.
+
+    Setting names must be keywords of the engine's ``solve``; enumerated ones must take one of
+    their values, so a sweep never fails halfway on an option it could have refused at once.
+    """
     solve_mod, _ = _engine_module(spec.engine)
     if spec.method not in solve_mod.METHODS:
         raise EngineError(f"{spec.engine} method {spec.method!r}: must be one of "
                           f"{', '.join(solve_mod.METHODS)}")
+    accepted = [name for name, p in inspect.signature(solve_mod.solve).parameters.items()
+                if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    for name, value in spec.settings.items():
+        if name not in accepted:
+            raise EngineError(f"{spec.label} setting {name!r}: must be one of {', '.join(accepted)}")
+        if name in CHOICES and value not in CHOICES[name]:
+            raise EngineError(f"{spec.label} setting {name} = {value!r}: must be one of "
+                              f"{', '.join(CHOICES[name])}")
 
 
 def run(scene: Scene, spec: MethodSpec, *, system: LumpedSystem | None = None) -> RunOutcome:

@@ -67,15 +67,19 @@ def compute_metrics(system: LumpedSystem, trajectory: Trajectory,
     """
     theta = rotation_deg(system, trajectory.coordinates)
     k_rot = int(np.argmax(np.abs(theta)))
+    static_theta = nan = float("nan")
+    if static_coordinates is not None:
+        # On the branch of the unwrapped history: a bundle that settles past 180 deg keeps
+        # its angle instead of jumping by 360 deg.
+        static_theta = float(rotation_deg(system, static_coordinates))
+        static_theta += 360.0 * round((theta[-1] - static_theta) / 360.0)
     forces = np.abs(trajectory.member_forces)
     k_force = int(np.argmax(forces.max(axis=1)))
     n = system.n
-    nan = float("nan")
     return {
         "max_rotation_deg": float(abs(theta[k_rot])),
         "time_of_max_rotation_s": float(trajectory.times[k_rot]),
-        "static_rotation_deg": (float(rotation_deg(system, static_coordinates))
-                                if static_coordinates is not None else nan),
+        "static_rotation_deg": static_theta,
         "max_spacer_force_N": float(forces[k_force].max()),
         "time_of_max_spacer_force_s": float(trajectory.times[k_force]),
         "static_max_spacer_force_N": (float(np.max(np.abs(static_forces)))

@@ -30,6 +30,7 @@ from comparison.report import (SceneAgreement, agreements, render_markdown, writ
                                write_results_rows)
 from comparison.store import RunRecord, Store
 from comparison.sweep import plan, run_sweep
+from reference.lumping import lump
 from reference.scene import Scene, SceneError
 
 
@@ -108,6 +109,7 @@ def grid_scenes(base: Scene, axes: Sequence[Axis]) -> list[GridPoint]:
         changes = {a.key: v for a, v in zip(axes, values)}
         try:
             scene = base.with_(changes)
+            lump(scene)  # the statics' own checks too (5 ms a point), before any solve
         except SceneError as exc:
             where = ", ".join(f"{k}={v!r}" for k, v in changes.items())
             raise SceneError(f"--vary grid point {i + 1} of {len(combos)} ({where}): "

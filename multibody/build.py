@@ -65,6 +65,7 @@ from exudyn.advancedUtilities import CreateSymbolicUserFunction
 from exudyn.itemInterface import SensorNode, SensorObject
 
 from reference.lumping import ExactCableTable, LumpedSystem
+from reference.result import MethodError
 
 esym = exu.symbolic
 
@@ -72,8 +73,11 @@ UF_MODES = ("symbolic", "python")
 """User-function modes: ``symbolic`` (expression tree evaluated in C++) or ``python``."""
 
 
-class BuildError(ValueError):
-    """A build option is invalid (names the option, the value and the valid choices)."""
+class BuildError(MethodError):
+    """A build option is invalid (names the option, the value and the valid choices).
+
+    A :class:`reference.result.MethodError`: a bad option of the multibody method, reported
+    as bad input like any other."""
 
 
 # --------------------------------------------------------------------------------------------

@@ -32,7 +32,8 @@ import exudyn as exu
 from exudyn.solver import SolverSuccess
 
 from reference.lumping import LumpedSystem
-from reference.result import RUNAWAY_DISPLACEMENT_M, Status, Trajectory, check_plausible
+from reference.result import (RUNAWAY_DISPLACEMENT_M, MethodError, Status, Trajectory,
+                              check_plausible)
 
 from multibody.build import Model, build, from_exudyn
 
@@ -51,9 +52,6 @@ METHODS: dict[str, str] = {
 """Exudyn dynamic solvers that run on this model -> ``"fixed"`` or ``"adaptive"`` step.
 (Exudyn's DVERK6 is not implemented in 1.13.6.)"""
 
-IMPLICIT = frozenset({"GeneralizedAlpha", "TrapezoidalIndex2"})
-"""Methods that use Newton iterations (and can raise ``exu.SolverError``)."""
-
 DEFAULT_STEP = 1e-4
 """Step of fixed-step methods [s] when none is given."""
 DEFAULT_RTOL = 1e-10
@@ -71,10 +69,6 @@ FINE_MAX_STEP = 1e-4
 10-60 mm) against a 1e-5 fine phase: 1e-4 moves the peak member force by at most 4.4e-5
 (relative) and the max rotation by 3e-5 deg; 5e-5 costs 1.4x more time for 1.8e-5; 2e-4
 gives 2e-4 and 5e-4 about 1e-3 of the peak."""
-
-
-class MethodError(ValueError):
-    """Unknown method name or invalid integrator option."""
 
 
 def _check_method(method: str) -> str:

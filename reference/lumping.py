@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reference import cable
-from reference.scene import Scene
+from reference.scene import Scene, SceneError
 
 
 @dataclass(frozen=True)
@@ -228,7 +228,46 @@ def lump(scene: Scene) -> LumpedSystem:
     Returns
     -------
     LumpedSystem
+
+    Raises
+    ------
+    SceneError
+        If the scene's values, each valid alone, give no usable system: the statics overflow or
+        divide by zero (e.g. a gravity of 1e-300), a constant comes out non-finite, or the
+        release displacement Delta f is not small against the span (MODEL.md's shallow-cable
+        statics then do not hold).
     """
+    try:
+        with np.errstate(all="raise"):
+            system = _lump(scene)
+    except (ArithmeticError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        raise SceneError(f"scene cannot be lumped: {type(exc).__name__} ({exc}) in the cable "
+                         f"statics or spacer constants; check extreme values among {_changed(scene)}") from None
+    for name in ("mass", "transverse_stiffness", "cable_poly", "structural_damping",
+                 "aero_damping", "small_load_stiffness"):
+        if not np.all(np.isfinite(getattr(system, name))):
+            raise SceneError(f"scene gives a non-finite {name}; check extreme values among "
+                             f"{_changed(scene)}")
+    span = scene["span.length"]
+    if not system.sag_difference < 0.25 * span:
+        raise SceneError(
+            f"scene gives a sag difference of {system.sag_difference:.4g} m, not below "
+            f"span.length/4 = {0.25 * span:g} m: the shallow-cable statics of MODEL.md do not "
+            f"hold; check extreme values among {_changed(scene)}")
+    r = scene["model.fit_half_range"]
+    if r != "auto" and r < system.sag_difference:
+        raise SceneError(
+            f"model.fit_half_range = {r!r}: must be >= the release displacement Delta f = "
+            f"{system.sag_difference:.4g} m, or the cubic fit never sees the start state")
+    return system
+
+
+def _changed(scene: Scene) -> str:
+    keys = scene.changed_keys()
+    return ", ".join(f"{k} = {v!r}" for k, v in keys.items()) or "the preset's values"
+
+
+def _lump(scene: Scene) -> LumpedSystem:
     n = scene.n
     g = scene["environment.gravity"]
     span = scene["span.length"]

@@ -251,11 +251,6 @@ class Scene:
             raise SceneError(
                 f"spacer.critical_elongation = {v['spacer.critical_elongation']!r}: must be < "
                 f"spacer.length = {v['spacer.length']:g} m")
-        r = v["model.fit_half_range"]
-        if r != "auto" and r >= v["span.bare_sag"]:
-            raise SceneError(
-                f"model.fit_half_range = {r!r}: must be < span.bare_sag = {v['span.bare_sag']:g} m "
-                "(a fit over a wider range samples a cable pushed above its supports)")
 
     @property
     def n(self) -> int:

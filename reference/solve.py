@@ -21,7 +21,8 @@ from scipy.optimize import minimize_scalar
 from reference import fixed_step
 from reference.lumping import LumpedSystem
 from reference.ode import Equations, jacobian, member_forces, rhs
-from reference.result import MethodError, Status, Trajectory, check_plausible
+from reference.result import (RUNAWAY_DISPLACEMENT_M, MethodError, Status, Trajectory,
+                              check_plausible)
 
 FINE_WINDOW_S = 0.2
 """Length of the impact window sampled finely [s] (force peak at 15-55 ms, MODEL.md §8)."""
@@ -141,6 +142,12 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = D
         steps += 1
         if not np.all(np.isfinite(solver.y)):
             status, message = Status.DIVERGED, f"non-finite state at t = {solver.t:.6g} s"
+            break
+        # A runaway state is stopped at once: left alone, a stiff blow-up can grind for minutes.
+        peak = float(np.max(np.abs(solver.y[:system.n_dof])))
+        if peak > RUNAWAY_DISPLACEMENT_M:
+            status, message = Status.DIVERGED, (f"runaway state at t = {solver.t:.6g} s: |q| "
+                                                f"reached {peak:.3g} m (> {RUNAWAY_DISPLACEMENT_M:g} m)")
             break
         dense = solver.dense_output()
         ts.append(solver.t)

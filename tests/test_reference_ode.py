@@ -138,7 +138,51 @@ def test_failures_are_statuses_not_exceptions(monkeypatch):
     diverged = solve(s, "LSODA", t_end=1.0)
     assert diverged.status is Status.DIVERGED and "non-finite" in diverged.message
     assert np.all(np.isfinite(diverged.coordinates))
+
+    def exploding(t, y, eq):  # finite but growing like exp(50 t): a runaway, not a NaN
+        return 50.0 * y + 1.0
+
+    monkeypatch.setattr(solve_module, "rhs", exploding)
+    runaway = solve(s, "RK45", t_end=60.0)
+    assert runaway.status is Status.DIVERGED and "runaway state at t" in runaway.message
+    assert runaway.times[-1] < 1.0  # stopped when it ran away, not at t_end
     with pytest.raises(MethodError, match="must be one of RK45, DOP853"):
         solve(s, "Euler")
     with pytest.raises(MethodError, match="rtol"):
         solve(s, rtol=-1.0)
+
+
+@pytest.mark.parametrize("bundle", ["twin", "triple", "quad"])
+@pytest.mark.parametrize("angle", [10.0, -35.0, 170.0])
+def test_rotation_angle_of_a_rigidly_rotated_bundle(bundle, angle):
+    """theta of the nominal shape turned rigidly by a known angle, ccw seen with z up."""
+    s = lumped(bundle, 30)
+    assert rotation_deg(s, _rigidly_rotated(s, angle)) == pytest.approx(angle, abs=1e-9)
+    # the bare cable of the twin rising (z decreasing) turns the spacer counter-clockwise
+    if bundle == "twin":
+        lifted = np.zeros(4)
+        lifted[3] = -0.1 - s.z_shift[1]  # subconductor 2 (right) 0.1 m above nominal
+        assert rotation_deg(s, lifted) > 0
+
+
+def _rigidly_rotated(s, angle_deg):
+    """Coordinates of the nominal shape turned by ``angle_deg`` ccw (z up) about its centroid."""
+    phi = np.radians(angle_deg)
+    cx, cz = s.nominal_x.mean(), s.nominal_z.mean()
+    x, y = s.nominal_x - cx, -(s.nominal_z - cz)
+    xr, yr = np.cos(phi) * x - np.sin(phi) * y, np.sin(phi) * x + np.cos(phi) * y
+    return np.concatenate([cx + xr - s.nominal_x, (cz - yr) - s.nominal_z - s.z_shift])
+
+
+def test_static_angle_stays_on_the_branch_of_the_history():
+    """A bundle turning through 180 deg to 200 deg: the static angle is 200, not -160."""
+    from comparison.metrics import compute_metrics
+    from reference.result import Trajectory
+    s = lumped("quad", 30)
+    angles = np.linspace(0.0, 200.0, 401)
+    q = np.array([_rigidly_rotated(s, a) for a in angles])
+    tr = Trajectory("synthetic", "none", {}, angles / 100.0, q, np.zeros_like(q),
+                    np.zeros((len(q), 6)), Status.SUCCESS, "made by hand")
+    metrics = compute_metrics(s, tr, q[-1], np.zeros(6))
+    assert metrics["max_rotation_deg"] == pytest.approx(200.0, abs=1e-9)
+    assert metrics["static_rotation_deg"] == pytest.approx(200.0, abs=1e-9)

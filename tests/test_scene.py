@@ -56,7 +56,6 @@ def _error(fn):
     ("ice.shedding_subconductor", 2.5, "integer"),
     ("model.cable_law", "spline", "must be one of polynomial, exact"),
     ("model.fit_half_range", -1.0, "'auto' or a number > 0"),
-    ("model.fit_half_range", 7.0, "must be < span.bare_sag"),
     ("model.modal_mass_fraction", 1.5, "in (0, 1]"),
     ("span.bare_sag", 60.0, "span.length/4"),
     ("spacer.critical_elongation", 0.6, "must be < spacer.length"),
@@ -96,3 +95,17 @@ def test_parse_value_types():
     assert parse_value("model.fit_half_range", "auto") == "auto"
     assert "must be a number" in _error(lambda: parse_value("ice.density", "heavy"))
     assert "did you mean" in _error(lambda: parse_value("ice.densty", "1"))
+
+
+@pytest.mark.parametrize("changes,fragment", [
+    ({"spacer.critical_elongation": 1e-300}, "cannot be lumped: ZeroDivisionError"),
+    ({"environment.gravity": 1e-300}, "cannot be lumped: ZeroDivisionError"),
+    ({"conductor.diameter": 1e300}, "cannot be lumped: OverflowError"),
+    ({"ice.density": 1e20}, "sag difference of 2.081e+06 m, not below span.length/4"),
+    ({"model.fit_half_range": 0.1}, "must be >= the release displacement Delta f = 0.8622 m"),
+])
+def test_values_valid_alone_that_give_no_usable_system(changes, fragment):
+    from reference.lumping import lump
+    msg = _error(lambda: lump(preset("quad").with_(changes)))
+    assert fragment in msg
+    assert next(iter(changes)) in msg  # names the key to look at

@@ -19,7 +19,7 @@ from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, Argum
 
 SETTING_KINDS = {
     "reference": {"rtol": float, "atol": float, "t_end": float, "timeout": float,
-                  "max_step": float, "jac": str},
+                  "max_step": float, "jac": str, "step": float},
     "multibody": {"rtol": float, "atol": float, "t_end": float, "timeout": float,
                   "step": float, "uf": str},
 }

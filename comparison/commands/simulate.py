@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from comparison.commands.common import (add_method_arguments, add_scene_arguments,
@@ -40,6 +41,17 @@ def outcome_record(outcome: RunOutcome) -> dict:
     }
 
 
+def _strict(value):
+    """NaN and inf become null: the output is strict JSON that jq and JSON.parse accept."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    return value
+
+
 def _table(record: dict) -> str:
     lines = [f"{record['bundle']} bundle, ice {record['ice.thickness'] * 1000:g} mm, "
              f"{record['engine']}:{record['method']}  ({record['status']}: {record['message']})"]
@@ -58,7 +70,7 @@ def main(args: argparse.Namespace) -> int:
     outcome = run(scene, spec)
     record = outcome_record(outcome)
     if args.json:
-        print(json.dumps(record, allow_nan=True))
+        print(json.dumps(_strict(record), allow_nan=False))
     else:
         print(_table(record))
     if not outcome.ok:
