@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from comparison.commands import COMMANDS
 from comparison.errors import EXIT_BAD_INPUT, BAD_INPUT_ERRORS
@@ -31,8 +32,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    # A library warning (an ignored option, say) is one line for a person, not a source excerpt.
+    (file or sys.stderr).write(f"spacer-xcheck: warning: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (also used by the console script)."""
+    warnings.showwarning = _one_line_warning
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

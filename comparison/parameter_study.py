@@ -28,7 +28,7 @@ from comparison.agreement import Tolerances
 from comparison.engines import MethodSpec
 from comparison.report import (SceneAgreement, agreements, render_markdown, write_agreement_rows,
                                write_results_rows)
-from comparison.store import RunRecord, Store
+from comparison.store import RunRecord, Store, write_atomic
 from comparison.sweep import plan, run_sweep
 from reference.lumping import lump
 from reference.scene import Scene, SceneError
@@ -242,5 +242,5 @@ def write_outputs(study: StudyResult, out: Path, figure: str | None,
     write_results_csv(study, out / "results.csv")
     if len(study.specs) > 1:
         write_agreement_csv(study, out / "agreement.csv")
-    (out / "report.md").write_text(render_markdown(report_blocks(study, figure, info)),
-                                   encoding="utf-8")
+    text = render_markdown(report_blocks(study, figure, info))
+    write_atomic(out / "report.md", text.encode("utf-8"))

@@ -1,4 +1,4 @@
-"""Figures of the reproduction (the only module that imports matplotlib; Agg backend, files only).
+"""Figures of the reproduction (plots*.py are the only modules that import matplotlib; Agg backend).
 
 Every function takes stored :class:`comparison.store.RunRecord` objects and a path, writes one
 PNG and returns nothing.  Runs of the first method label are drawn as markers, the others as
@@ -7,6 +7,7 @@ lines, so two engines that agree show markers sitting on lines.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Sequence
 
@@ -18,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from comparison.store import RunRecord  # noqa: E402
+from comparison.store import RunRecord, write_atomic  # noqa: E402
 
 BUNDLE_ORDER = ("twin", "triple", "quad")
 BUNDLE_COLORS = {"twin": "tab:blue", "triple": "tab:orange", "quad": "tab:green"}
@@ -56,9 +57,16 @@ def _bundles(records: Sequence[RunRecord]) -> list[str]:
     return [b for b in BUNDLE_ORDER if b in present]
 
 
-def _save(fig, path: Path) -> None:
-    fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
+def save_figure(fig, path: Path, *, tight: bool = True, dpi: int = DPI) -> None:
+    """Write a PNG atomically (a kill mid-write leaves the old file) and close the figure.
+
+    No "Software" metadata, so equal figures give equal bytes.
+    """
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight" if tight else None,
+                metadata={"Software": None})
     plt.close(fig)
+    write_atomic(Path(path), buffer.getvalue())
 
 
 def _placeholder(path: Path, text: str) -> None:
@@ -66,7 +74,7 @@ def _placeholder(path: Path, text: str) -> None:
     fig, ax = plt.subplots(figsize=(6, 1.5))
     ax.axis("off")
     ax.text(0.5, 0.5, text, ha="center", va="center", fontsize=11)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def plot_metric_vs_ice(records: Sequence[RunRecord], path: Path, keys: Sequence[str],
@@ -115,7 +123,7 @@ def plot_metric_vs_ice(records: Sequence[RunRecord], path: Path, keys: Sequence[
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9,
                bbox_to_anchor=(0.5, 0.0))
     fig.tight_layout(rect=(0, 0.07, 1, 1))
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def plot_static_positions(records: Sequence[RunRecord], path: Path) -> None:
@@ -163,7 +171,7 @@ def plot_static_positions(records: Sequence[RunRecord], path: Path) -> None:
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle("Static equilibrium after ice shedding: positions at mid-span, seen along the span")
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def _square_limits(ax, runs: Sequence[RunRecord], margin: float = 0.12) -> None:
@@ -240,4 +248,4 @@ def plot_histories(records: Sequence[RunRecord], path: Path) -> None:
     axes[0, 1].legend(loc="lower right", fontsize=9)
     fig.suptitle(f"{base.bundle} bundle, ice {base.ice_mm:g} mm: time histories of both engines")
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)

@@ -19,6 +19,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.transforms import blended_transform_factory  # noqa: E402
 
+from comparison.plots import save_figure  # noqa: E402
 from comparison.stability import CLASS_COLORS, RunClass, StabilityResult  # noqa: E402
 from comparison.workprecision import ERROR_MEASURES, WorkPrecisionResult  # noqa: E402
 
@@ -95,8 +96,7 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
                  f"t_end = {result.t_end:g} s (converged reference: {result.reference.record.label} "
                  "rtol 1e-12)", fontsize=12)
     fig.tight_layout(rect=(0, 0, 1, 0.98))
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    save_figure(fig, path, tight=False, dpi=DPI)
 
 
 def plot_stability(result: StabilityResult, path: str | Path) -> None:
@@ -152,5 +152,4 @@ def plot_stability(result: StabilityResult, path: str | Path) -> None:
     fig.suptitle(f"Fixed-step stability map, {result.bundle} bundle, t_end = {result.t_end:g} s, "
                  f"accurate = within {result.tol * 100:g} % of the converged reference", fontsize=12)
     fig.tight_layout(rect=(0, 0.07, 1, 0.96))
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    save_figure(fig, path, tight=False, dpi=DPI)

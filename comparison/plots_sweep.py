@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
 from matplotlib.lines import Line2D  # noqa: E402
 
 from comparison.metrics import METRIC_KEYS  # noqa: E402
+from comparison.plots import save_figure  # noqa: E402
 from comparison.parameter_study import StudyResult, format_value  # noqa: E402
 from reference.scene import PARAMETERS  # noqa: E402
 
@@ -86,5 +87,4 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
     fig.suptitle(title)
     n_legend_rows = math.ceil(len(handles) / 4)
     fig.tight_layout(rect=(0, 0.03 + 0.025 * n_legend_rows, 1, 0.97))
-    fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
+    save_figure(fig, path, dpi=DPI)

@@ -20,7 +20,7 @@ from typing import Any, Iterable, Sequence
 from comparison.agreement import PairAgreement, Tolerances, compare_pair
 from comparison.metrics import METRIC_KEYS
 from comparison.plots import BUNDLE_ORDER, ROTATION_LIMIT_DEG
-from comparison.store import RunRecord
+from comparison.store import RunRecord, atomic_text, write_atomic
 
 NEAR_LIMIT_FRACTION = 0.9
 """Claim 1 [choice]: a static rotation "nears its limit" when it reaches 90 % of it."""
@@ -303,7 +303,7 @@ def write_results_rows(path: Path, columns: Sequence[str],
 
     Shared by ``reproduce`` (varying scene keys) and ``sweep`` (the varied keys).
     """
-    with open(path, "w", newline="", encoding="utf-8") as f:
+    with atomic_text(path) as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow([*columns, "engine", "method", *METRIC_KEYS, "wall_time_s", "status"])
         for values, r in rows:
@@ -329,7 +329,7 @@ def write_agreement_rows(path: Path, columns: Sequence[str],
     for k in METRIC_KEYS:
         header += [f"{k}_abs_diff", f"{k}_rel_diff", f"{k}_verdict"]
     header += ["histories_verdict", "histories_failed", "verdict"]
-    with open(path, "w", newline="", encoding="utf-8") as f:
+    with atomic_text(path) as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(header)
         for values, s in rows:
@@ -500,8 +500,8 @@ def write_report(records: Sequence[RunRecord], scene_agreements: Sequence[SceneA
     claim_list = claims(records)
     optional = {f for f in OPTIONAL_FIGURES if (out_dir / f).is_file()}
     blocks = _blocks(records, scene_agreements, claim_list, figures, optional, tolerances, info)
-    (out_dir / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
-    (out_dir / "report.html").write_text(render_html(blocks, out_dir), encoding="utf-8")
+    write_atomic(out_dir / "report.md", render_markdown(blocks).encode("utf-8"))
+    write_atomic(out_dir / "report.html", render_html(blocks, out_dir).encode("utf-8"))
     return claim_list
 
 

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from comparison.engines import MethodSpec
-from comparison.store import RunRecord, Store, canonical_json, run_key
+from comparison.store import RunRecord, Store, atomic_text, canonical_json, run_key
 from comparison.sweep import Task, run_sweep
 from comparison.workprecision import (ConvergedReference, PointWorker, converged_reference,
                                       relative_errors, scene_digest)
@@ -501,7 +501,7 @@ def _map_run(engine, method, ice_mm, h, rec: RunRecord, ref_metrics, tol) -> Map
 
 def write_csv(result: StabilityResult, limits_path, runs_path) -> None:
     """stability.csv (predicted vs observed limits) and the per-run classification."""
-    with open(limits_path, "w", newline="", encoding="utf-8") as f:
+    with atomic_text(limits_path) as f:
         w = csv.writer(f)
         w.writerow(["engine", "method", "ice_mm", "h_pred_peak_s", "h_pred_end_s",
                     "h_stable_max_s", "h_diverged_min_s", "h_accurate_max_s"])
@@ -510,7 +510,7 @@ def write_csv(result: StabilityResult, limits_path, runs_path) -> None:
                         *(f"{v:.4g}" for v in (lim.predicted_peak, lim.predicted_end,
                                                lim.stable_max, lim.diverged_min,
                                                lim.accurate_max))])
-    with open(runs_path, "w", newline="", encoding="utf-8") as f:
+    with atomic_text(runs_path) as f:
         w = csv.writer(f)
         w.writerow(["engine", "method", "ice_mm", "step_s", "class", "status", "err_peak_force",
                     "err_max_rotation", "err_rms_state", "message"])

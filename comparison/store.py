@@ -31,6 +31,7 @@ import socket
 import tempfile
 import time
 import zipfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
@@ -134,6 +135,18 @@ def write_atomic(path: Path, data: bytes) -> None:
         Path(tmp).unlink(missing_ok=True)
         raise
     _fsync_directory(path.parent)
+
+
+@contextmanager
+def atomic_text(path: Path) -> Iterator[io.StringIO]:
+    """Collect a text file in memory; on leaving the block write it with :func:`write_atomic`.
+
+    For the CSV, Markdown and HTML outputs: a kill mid-write then leaves the old file, never a
+    truncated one.  ``newline=""`` keeps the csv module's own line terminators.
+    """
+    buffer = io.StringIO(newline="")
+    yield buffer
+    write_atomic(Path(path), buffer.getvalue().encode("utf-8"))
 
 
 def _fsync_directory(directory: Path) -> None:

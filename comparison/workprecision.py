@@ -39,7 +39,8 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from comparison.engines import MethodSpec, run
-from comparison.store import RunRecord, Store, canonical_json, record_from_outcome, run_key
+from comparison.store import (RunRecord, Store, atomic_text, canonical_json, record_from_outcome,
+                              run_key)
 from comparison.sweep import Task, plan, run_sweep
 from reference.scene import Scene
 
@@ -508,7 +509,7 @@ def write_csv(result: WorkPrecisionResult, path) -> None:
     """One row per point (failed ones included, NaN errors and their reason)."""
     import csv
 
-    with open(path, "w", newline="", encoding="utf-8") as f:
+    with atomic_text(path) as f:
         w = csv.writer(f)
         w.writerow(CSV_COLUMNS)
         for p in result.points:

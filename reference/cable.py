@@ -17,6 +17,13 @@ FIT_POINTS = 81
 """Equally spaced samples of the exact law used in the least-squares cubic (MODEL.md §3)."""
 
 
+def _largest_real_root(coefficients) -> float:
+    """Largest real root of a polynomial (numpy.roots order); imaginary parts below 1e-9 of
+    the largest root's magnitude count as round-off."""
+    roots = np.roots(coefficients)
+    return float(roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real.max())
+
+
 def bare_tension(q0: float, span: float, sag: float) -> float:
     """Horizontal tension from the sag, H_0 = q_0 L^2 / (8 f_0) [N]."""
     return q0 * span**2 / (8.0 * sag)
@@ -41,9 +48,7 @@ def iced_tension(h0: float, q0: float, q1: float, span: float, ea: float) -> flo
     """
     b = ea * span**2 * q0**2 / (24.0 * h0**2) - h0
     c = ea * span**2 * q1**2 / 24.0
-    roots = np.roots([1.0, b, 0.0, -c])
-    real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real
-    return float(real[real > 0].max())
+    return _largest_real_root([1.0, b, 0.0, -c])
 
 
 def _tension_increment_cubic(p, q, span, tension, ea):
@@ -58,9 +63,7 @@ def _tension_increment_cubic(p, q, span, tension, ea):
 
 def tension_increment(p: float, q: float, span: float, tension: float, ea: float) -> float:
     """Tension increment h from a mid-span point load P (largest real root, h > -H) [N]."""
-    roots = np.roots(_tension_increment_cubic(p, q, span, tension, ea))
-    real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real
-    return float(real.max() - tension)
+    return _largest_real_root(_tension_increment_cubic(p, q, span, tension, ea)) - tension
 
 
 def point_load_displacement(p: float, q: float, span: float, tension: float, ea: float) -> float:
@@ -101,10 +104,7 @@ def point_load_from_displacement(w, q: float, span: float, tension: float, ea: f
         c2 = -2.0 * H + g - e * (L / 4.0) * alpha**2
         c1 = -e * (q * L**2 / 4.0 * alpha + L / 2.0 * alpha * beta)
         c0 = -e * (q**2 * L**3 / 12.0 + q * L**2 / 4.0 * beta + L / 4.0 * beta**2)
-        roots = np.roots([c3, c2, c1, c0])
-        real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real
-        s = real.max()
-        out[i] = alpha * s + beta
+        out[i] = alpha * _largest_real_root([c3, c2, c1, c0]) + beta
     return out if np.ndim(w) else float(out[0])
 
 

@@ -355,8 +355,3 @@ def from_mapping(data: Mapping[str, Any], source: str = "scenario") -> Scene:
                 raise SceneError(f"{source}: " + _unknown_key_message(key))
             values[key] = value
     return Scene(bundle, values)
-
-
-def describe_parameters() -> list[tuple[str, Any, str, str]]:
-    """Rows ``(key, default, unit, doc)`` for help texts and the README."""
-    return [(p.key, p.default, p.unit, p.doc) for p in PARAMETERS]

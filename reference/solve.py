@@ -12,6 +12,7 @@ as an extra sample, so no peak is lost between output samples.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,8 +79,8 @@ def sample_times(t_end: float) -> np.ndarray:
     return np.concatenate([fine, coarse, [t_end]])
 
 
-def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = DEFAULT_RTOL,
-          atol: float = DEFAULT_ATOL, t_end: float = 60.0, jac: str = "analytic",
+def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | None = None,
+          atol: float | None = None, t_end: float = 60.0, jac: str = "analytic",
           max_step: float = np.inf, timeout: float | None = None,
           step: float | None = None) -> Trajectory:
     """Integrate the reference ODE from the ice-shedding state (MODEL.md §7).
@@ -89,8 +90,9 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = D
     system : LumpedSystem
     method : {"RK45", "DOP853", "Radau", "BDF", "LSODA"}
         scipy integrator.
-    rtol, atol : float
-        Relative and absolute tolerances (atol in m and m/s).
+    rtol, atol : float, optional
+        Relative and absolute tolerances (atol in m and m/s); default :data:`DEFAULT_RTOL`,
+        :data:`DEFAULT_ATOL`.  Ignored, with a warning, by the fixed-step methods.
     t_end : float
         End time [s].
     jac : {"analytic", "fd"}
@@ -110,7 +112,11 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float = D
     """
     info = check_method(method, jac)
     if info.fixed_step:
+        if rtol is not None or atol is not None:
+            warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
         return fixed_step.solve(system, method, step=step, t_end=t_end, timeout=timeout)
+    rtol = DEFAULT_RTOL if rtol is None else rtol
+    atol = DEFAULT_ATOL if atol is None else atol
     if step is not None:
         raise MethodError(f"step = {step!r}: only for the fixed-step methods "
                           f"{', '.join(fixed_step.FIXED_STEP_METHODS)}; {method} is adaptive "

@@ -28,7 +28,7 @@ SETTING_KINDS = {
 _TOLERANCE_HELP = {
     "rotation_deg": "max |difference| of max and static rotation [deg]",
     "force_rel": "max relative difference of peak and static spacer force [-]",
-    "amplitude_rel": "max relative difference of the amplitudes and sag difference [-]",
+    "amplitude_rel": "max relative difference of the vertical and transverse amplitudes [-]",
     "tube_dt_s": "tube half width in time [s]",
     "tube_rotation_deg": "tube widening of the rotation history [deg]",
     "tube_position_m": "tube widening of the x and z histories [m]",

@@ -12,7 +12,7 @@ from reference.scene import BUNDLES
 
 from comparison.commands.common import add_cluster_arguments, check_workers, sweep_executor
 from comparison.errors import EXIT_OK, ArgumentError
-from comparison.store import Store
+from comparison.store import Store, write_atomic
 
 
 def register(sub) -> None:
@@ -26,6 +26,7 @@ def register(sub) -> None:
                    help="relative error of an 'accurate' run (default 0.01)")
     p.add_argument("--timeout", type=float, default=60.0, help="wall-clock limit per run [s]")
     p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_cluster_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="3 steps x 2 thicknesses, t_end 0.3 s (for tests)")
@@ -52,11 +53,12 @@ def main(args: argparse.Namespace) -> int:
     with sweep_executor(args):
         result = run_stability(args.bundle, steps=steps, ice_mm=ice, t_end=t_end, tol=args.tol,
                                timeout=args.timeout, store=Store(out / "store"),
-                               workers=args.workers)
+                               workers=args.workers,
+                               progress=False if args.no_progress else None)
     write_csv(result, out / "stability.csv", out / "stability_runs.csv")
     plot_stability(result, out / f"stability_{args.bundle}.png")
     text = summary_markdown(result)
-    (out / f"stability_{args.bundle}.md").write_text(text, encoding="utf-8")
+    write_atomic(out / f"stability_{args.bundle}.md", text.encode("utf-8"))
     print(text)
     print(f"wrote {out / 'stability.csv'}, {out / 'stability_runs.csv'}, "
           f"{out / f'stability_{args.bundle}.png'}, {out / f'stability_{args.bundle}.md'}")

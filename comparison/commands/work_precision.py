@@ -11,7 +11,7 @@ from pathlib import Path
 from comparison.commands.common import (add_cluster_arguments, add_scene_arguments,
                                         check_workers, scene_from_args, sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
-from comparison.store import Store
+from comparison.store import Store, write_atomic
 
 
 def register(sub) -> None:
@@ -24,6 +24,7 @@ def register(sub) -> None:
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
     p.add_argument("--timeout", type=float, default=20.0, help="wall-clock limit per run [s]")
     p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_cluster_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="2 points per method, t_end 1 s, 1 timing (for tests)")
@@ -49,12 +50,13 @@ def main(args: argparse.Namespace) -> int:
     with sweep_executor(args):
         result = run_work_precision(scene, t_end=t_end, quick=args.quick, n_timings=timings,
                                     timeout=args.timeout, store=Store(out / "store"),
-                                    workers=args.workers)
+                                    workers=args.workers,
+                                    progress=False if args.no_progress else None)
     stem = f"{scene.bundle}_{scene['ice.thickness'] * 1000:g}mm"
     write_csv(result, out / "work_precision.csv")
     plot_work_precision(result, out / f"work_precision_{stem}.png")
     text = summary_markdown(result)
-    (out / f"work_precision_{stem}.md").write_text(text, encoding="utf-8")
+    write_atomic(out / f"work_precision_{stem}.md", text.encode("utf-8"))
     print(text)
     print(f"wrote {out / 'work_precision.csv'}, {out / f'work_precision_{stem}.png'}, "
           f"{out / f'work_precision_{stem}.md'}")
