@@ -24,13 +24,8 @@ import numpy as np
 
 from comparison.engines import RunOutcome
 from comparison.metrics import METRIC_KEYS, rotation_deg
+from reference.solve import sample_times
 
-GRID_FINE_WINDOW_S = 0.2
-"""Length of the finely resampled start of the comparison grid [s] (impact, MODEL.md §8)."""
-GRID_FINE_STEP_S = 5e-5
-"""Grid spacing inside the fine window [s]."""
-GRID_COARSE_STEP_S = 2e-3
-"""Grid spacing after the fine window [s]."""
 
 
 @dataclass(frozen=True)
@@ -257,11 +252,9 @@ def compare_metrics(baseline: Mapping[str, float], other: Mapping[str, float],
 
 
 def common_grid(t_end: float) -> np.ndarray:
-    """The comparison grid on [0, t_end]: fine over the impact window, coarse after [s]."""
-    fine_end = min(GRID_FINE_WINDOW_S, t_end)
-    fine = np.arange(0.0, fine_end, GRID_FINE_STEP_S)
-    coarse = np.arange(fine_end, t_end, GRID_COARSE_STEP_S)
-    return np.concatenate([fine, coarse, [t_end]])
+    """The comparison grid on [0, t_end] [s]: the reference's own output grid (fine over the
+    impact window, coarse after), so resampling never thins the finely sampled impact."""
+    return sample_times(t_end)
 
 
 def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:

@@ -302,6 +302,9 @@ def solve(system: LumpedSystem, method: str = "DOPRI5", *, uf: str = "symbolic",
     times, coords, vels, forces = _histories(model)
     stats["build_s"] = build_s
     stats["samples"] = int(len(times))
+    if kind == "fixed":
+        # Exudyn takes a whole number of steps: the step it really used is t_end / N.
+        stats["effective_step"] = t_end / max(1, int(round(t_end / h)))
 
     blown = check_plausible(coords)
     if blown is None and not np.all(np.isfinite(forces)):

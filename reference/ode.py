@@ -150,7 +150,21 @@ def nodal_forces(eq: Equations, q, v) -> np.ndarray:
 
 
 def rhs(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
-    """dy/dt = (v, M^-1 F(q, v)) for scipy's ``solve_ivp``."""
+    """dy/dt = (v, M^-1 F(q, v)) for scipy's integrators.
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (the system is autonomous; scipy passes it).
+    y : numpy.ndarray, shape (4n,)
+        State (q [m], v [m/s]).
+    eq : Equations
+
+    Returns
+    -------
+    numpy.ndarray, shape (4n,)
+        (v [m/s], acceleration [m/s^2]).
+    """
     n2 = 2 * eq.system.n
     q, v = y[:n2], y[n2:]
     return np.concatenate([v, nodal_forces(eq, q, v) * eq.inv_mass])
@@ -193,7 +207,13 @@ def force_jacobians(eq: Equations, q: np.ndarray, v: np.ndarray) -> tuple[np.nda
 
 
 def jacobian(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
-    """Analytic d(dy/dt)/dy, shape (4n, 4n), for the implicit scipy methods."""
+    """Analytic d(dy/dt)/dy for the implicit scipy methods.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4n, 4n)
+        Blocks [[0, I], [M^-1 dF/dq, M^-1 dF/dv]] [1/s^2 and 1/s in the lower blocks].
+    """
     n2 = 2 * eq.system.n
     kq, kv = force_jacobians(eq, y[:n2], y[n2:])
     inv_m = eq.inv_mass[:, None]

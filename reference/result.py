@@ -94,4 +94,5 @@ class Trajectory:
 
     @property
     def final_coordinates(self) -> np.ndarray:
+        """Coordinates at the last sample, shape (2n,) [m]: where the static solve starts."""
         return self.coordinates[-1]
