@@ -61,6 +61,23 @@ def add_method_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--timeout", type=float, help="wall-clock limit per run [s]")
 
 
+def check_positive_flags(values, names) -> None:
+    """Raise ArgumentError unless each given (not None) value is a finite number > 0.
+
+    Parameters
+    ----------
+    values : argparse.Namespace or mapping
+        Where to look the names up.
+    names : iterable of str
+        Attribute names, reported as flags (``t_end`` -> ``--t-end``).
+    """
+    get = values.get if isinstance(values, dict) else lambda n: getattr(values, n, None)
+    for name in names:
+        value = get(name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+
+
 def spec_from_args(args: argparse.Namespace) -> MethodSpec:
     """The engine, method and only the settings the user gave, checked before any solve."""
     engine = args.engine
@@ -77,10 +94,7 @@ def spec_from_args(args: argparse.Namespace) -> MethodSpec:
         if name not in per_engine[engine]:
             raise ArgumentError(f"--{name} = {value!r}: not an option of the {engine} engine")
         settings[name] = value
-    for name in ("rtol", "atol", "step", "t_end", "timeout"):
-        value = settings.get(name)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    check_positive_flags(settings, ("rtol", "atol", "step", "t_end", "timeout"))
     spec = MethodSpec(engine, args.method or DEFAULT_METHODS[engine], settings)
     check_spec(spec)
     return spec

@@ -13,7 +13,7 @@ import sys
 from dataclasses import fields
 
 from comparison.agreement import Tolerances, compare_outcomes, format_pair
-from comparison.commands.common import add_scene_arguments, scene_from_args
+from comparison.commands.common import add_scene_arguments, check_positive_flags, scene_from_args
 from comparison.engines import DEFAULT_METHODS, MethodSpec, check_spec, parse_method, run
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 
@@ -107,8 +107,7 @@ def main(args: argparse.Namespace) -> int:
     """Run every spec, print the agreement tables; exit 1 on disagreement, 3 on a failed run."""
     scene = scene_from_args(args)
     tolerances = tolerances_from_args(args)
-    if not (math.isfinite(args.t_end) and args.t_end > 0):
-        raise ArgumentError(f"--t-end = {args.t_end!r}: must be a finite number > 0")
+    check_positive_flags(args, ("t_end",))
     texts = args.method or [f"{e}:{m}" for e, m in DEFAULT_METHODS.items()]
     specs = [parse_spec(t) for t in texts]
     if len(specs) < 2:

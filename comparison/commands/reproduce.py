@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 from comparison import plots
-from comparison.commands.common import add_cluster_arguments, check_workers, sweep_executor
+from comparison.commands.common import (add_cluster_arguments, check_positive_flags, check_workers,
+                                        sweep_executor)
 from comparison.commands.compare import add_tolerance_arguments, parse_spec, tolerances_from_args
 from comparison.engines import DEFAULT_METHODS, MethodSpec
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
@@ -109,12 +110,11 @@ def specs_from_args(args) -> list[MethodSpec]:
     """
     specs = [parse_spec(t) for t in args.method] or [MethodSpec(e, m, {})
                                                      for e, m in DEFAULT_METHODS.items()]
-    for flag, name in (("--t-end", "t_end"), ("--timeout", "timeout")):
+    check_positive_flags(args, ("t_end", "timeout"))
+    for name in ("t_end", "timeout"):
         value = getattr(args, name)
         if value is None:
             continue
-        if not (math.isfinite(value) and value > 0):
-            raise ArgumentError(f"{flag} = {value!r}: must be a finite number > 0")
         specs = [MethodSpec(s.engine, s.method, {**s.settings, name: value}) for s in specs]
     return specs
 

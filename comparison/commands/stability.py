@@ -10,8 +10,9 @@ from pathlib import Path
 
 from reference.scene import BUNDLES
 
-from comparison.commands.common import add_cluster_arguments, check_workers, sweep_executor
-from comparison.errors import EXIT_OK, ArgumentError
+from comparison.commands.common import (add_cluster_arguments, check_positive_flags, check_workers,
+                                        sweep_executor)
+from comparison.errors import EXIT_OK
 from comparison.store import Store, write_atomic
 
 
@@ -39,10 +40,7 @@ def main(args: argparse.Namespace) -> int:
     from comparison.stability import (DEFAULT_ICE_MM, DEFAULT_STEPS, DEFAULT_T_END,
                                       run_stability, summary_markdown, write_csv)
 
-    for name in ("t_end", "tol", "timeout"):
-        value = getattr(args, name)
-        if value is not None and not (0 < value < float("inf")):
-            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    check_positive_flags(args, ("t_end", "tol", "timeout"))
     check_workers(args)
     if args.quick:
         steps, ice, t_end = (1e-4, 3e-3, 1e-1), (20.0, 60.0), args.t_end or 0.3

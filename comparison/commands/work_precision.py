@@ -9,7 +9,8 @@ import argparse
 from pathlib import Path
 
 from comparison.commands.common import (add_cluster_arguments, add_scene_arguments,
-                                        check_workers, scene_from_args, sweep_executor)
+                                        check_positive_flags, check_workers, scene_from_args,
+                                        sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.store import Store, write_atomic
 
@@ -37,10 +38,7 @@ def main(args: argparse.Namespace) -> int:
     from comparison.workprecision import run_work_precision, summary_markdown, write_csv
 
     scene = scene_from_args(args)
-    for name in ("t_end", "timeout"):
-        value = getattr(args, name)
-        if not (value > 0 and value < float("inf")):
-            raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: must be a finite number > 0")
+    check_positive_flags(args, ("t_end", "timeout"))
     if args.timings < 1:
         raise ArgumentError(f"--timings = {args.timings}: must be >= 1")
     check_workers(args)
