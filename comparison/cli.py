@@ -1,13 +1,15 @@
 """Command line: ``spacer-xcheck <command> ...`` (also ``python -m comparison``).
 
 Exit codes: 0 success, 1 the engines disagree (compare/reproduce), 2 bad input
-(one line on stderr naming the input, the value and the rule), 3 solver failure.
+(one line on stderr naming the input, the value and the rule), 3 solver failure;
+141 (quietly) when the reader of stdout goes away, as in ``... | head``.
 No numerics live here: each command module parses, calls the library, prints.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 
@@ -47,6 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     except BAD_INPUT_ERRORS as exc:
         sys.stderr.write(f"spacer-xcheck {args.command}: error: {exc}\n")
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # The reader went away (``... | head``): stop quietly, as shell tools do (128 + SIGPIPE),
+        # and keep Python from complaining again when it flushes stdout at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as exc:  # an output or store path that cannot be created or written
         where = f"{exc.filename}: " if exc.filename else ""
         sys.stderr.write(f"spacer-xcheck {args.command}: error: {where}{exc.strerror or exc}\n")

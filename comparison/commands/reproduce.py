@@ -168,7 +168,8 @@ def main(args: argparse.Namespace) -> int:
             "option store": str(store.root)}
     claim_list = write_report(records, scene_agreements, out, figures, tolerances, info)
 
-    print(f"{len(records)} runs ({sweep.n_run} computed, {sweep.n_cached} from the store) in "
+    print(f"{len(records)} runs ({sweep.n_run} computed, {sweep.n_cached} from the store): sweep "
+          f"{sweep.wall_time_s:.1f} s, with agreement, figures and report "
           f"{time.perf_counter() - start:.1f} s; outputs in {out}/")
     print("MODEL.md §11 claims:")
     print(format_claims(claim_list))
