@@ -100,8 +100,11 @@ def spec_from_args(args: argparse.Namespace) -> MethodSpec:
     return spec
 
 
-def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
-    """--scheduler ADDRESS: run the sweep on a Dask cluster instead of local processes."""
+def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
+    """How a sweep runs: --workers N local processes, --no-progress, or --scheduler ADDRESS for a
+    Dask cluster instead of local processes (checked by :func:`check_workers`)."""
+    parser.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="Dask scheduler, e.g. tcp://10.0.0.5:8786: runs go to its workers, "
                              "the store stays here (needs the cluster extra)")

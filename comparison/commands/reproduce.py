@@ -18,8 +18,8 @@ import time
 from pathlib import Path
 
 from comparison import plots
-from comparison.commands.common import (add_cluster_arguments, check_positive_flags, check_workers,
-                                        sweep_executor)
+from comparison.commands.common import (add_execution_arguments, check_positive_flags,
+                                        check_workers, sweep_executor)
 from comparison.commands.compare import add_tolerance_arguments, parse_spec, tolerances_from_args
 from comparison.engines import DEFAULT_METHODS, MethodSpec
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
@@ -83,8 +83,6 @@ def register(sub) -> None:
                        description=__doc__.splitlines()[0])
     p.add_argument("--out", default="out", type=Path, help="output directory (default out/)")
     p.add_argument("--store", type=Path, help="run store directory (default OUT/store)")
-    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--bundles", default="twin,triple,quad", help="comma-separated (default all)")
     p.add_argument("--thicknesses", default=",".join(map(str, PAPER_THICKNESSES_MM)),
                    help="radial ice thicknesses [mm], comma-separated (default 10,...,60)")
@@ -96,7 +94,7 @@ def register(sub) -> None:
     p.add_argument("--timeout", type=float,
                    help="wall-clock limit per run [s]; a run that hits it is stored as 'timeout' "
                         "and the command exits 3 (default: none)")
-    add_cluster_arguments(p)
+    add_execution_arguments(p)
     p.add_argument("--history-scene", metavar="BUNDLE:MM",
                    help="scene of the time-history overlay (default quad:40, else the last scene)")
     add_tolerance_arguments(p)

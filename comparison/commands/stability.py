@@ -10,8 +10,8 @@ from pathlib import Path
 
 from reference.scene import BUNDLES
 
-from comparison.commands.common import (add_cluster_arguments, check_positive_flags, check_workers,
-                                        sweep_executor)
+from comparison.commands.common import (add_execution_arguments, check_positive_flags,
+                                        check_workers, sweep_executor)
 from comparison.errors import EXIT_OK
 from comparison.store import Store, write_atomic
 
@@ -26,9 +26,7 @@ def register(sub) -> None:
     p.add_argument("--tol", type=float, default=0.01,
                    help="relative error of an 'accurate' run (default 0.01)")
     p.add_argument("--timeout", type=float, default=60.0, help="wall-clock limit per run [s]")
-    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    add_cluster_arguments(p)
+    add_execution_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="3 steps x 2 thicknesses, t_end 0.3 s (for tests)")
     p.set_defaults(func=main)

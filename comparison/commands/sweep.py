@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from comparison.commands.common import (add_cluster_arguments, add_scene_arguments,
+from comparison.commands.common import (add_execution_arguments, add_scene_arguments,
                                         check_workers, scene_from_args, sweep_executor)
 from comparison.commands.compare import add_tolerance_arguments, tolerances_from_args
 from comparison.commands.reproduce import specs_from_args
@@ -140,14 +140,12 @@ def register(sub) -> None:
                         "multibody:DOPRI5 at default settings)")
     p.add_argument("--out", default="out", type=Path, help="output directory (default out/)")
     p.add_argument("--store", type=Path, help="run store directory (default OUT/store)")
-    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
-    add_cluster_arguments(p)
+    add_execution_arguments(p)
     p.add_argument("--t-end", type=float,
                    help="end time of every run [s] (default: the engines' default, 60 s)")
     p.add_argument("--timeout", type=float,
                    help="wall-clock limit per run [s]; a run that hits it is stored as 'timeout' "
                         "and the command exits 3 (default: none)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_tolerance_arguments(p)
     p.set_defaults(func=main)
 

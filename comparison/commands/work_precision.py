@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from comparison.commands.common import (add_cluster_arguments, add_scene_arguments,
+from comparison.commands.common import (add_execution_arguments, add_scene_arguments,
                                         check_positive_flags, check_workers, scene_from_args,
                                         sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
@@ -24,9 +24,7 @@ def register(sub) -> None:
     p.add_argument("--t-end", type=float, default=60.0, help="end time of every run [s] (default 60)")
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
     p.add_argument("--timeout", type=float, default=20.0, help="wall-clock limit per run [s]")
-    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    add_cluster_arguments(p)
+    add_execution_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="2 points per method, t_end 1 s, 1 timing (for tests)")
     p.set_defaults(func=main)
