@@ -4,6 +4,8 @@ import functools
 
 import pytest
 
+from comparison.cli import main
+
 from reference.lumping import lump
 from reference.scene import preset
 
@@ -17,3 +19,14 @@ def lumped(bundle: str, ice_mm: float, **changes):
 @pytest.fixture
 def quad30():
     return lumped("quad", 30)
+
+
+def run_cli(capsys, *argv):
+    """Run the CLI in-process: (exit code, stdout, stderr); argparse's usage errors arrive as
+    SystemExit and are returned as their code."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err

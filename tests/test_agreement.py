@@ -7,10 +7,11 @@ import pytest
 
 from comparison.agreement import (Histories, Tolerances, _window_extrema, compare_histories,
                                   compare_metrics, compare_outcomes, tube_excess)
-from comparison.cli import main
 from comparison.engines import MethodSpec, run
 from comparison.metrics import METRIC_KEYS
 from reference.scene import preset
+
+from conftest import run_cli
 
 STEP = 5e-5
 """Sample spacing of the synthetic impact window [s] (the reference engine's)."""
@@ -151,25 +152,17 @@ def test_two_reference_integrators_agree_on_a_real_run():
         compare_outcomes([runs[0], run(preset("quad"), MethodSpec("reference", "LSODA", {"t_end": 1.0}))])
 
 
-def _cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    return code, *capsys.readouterr()
-
-
 def test_compare_cli_exit_codes(capsys):
     scene = ("--bundle", "twin", "--ice-mm", "20", "--t-end", "1")
-    code, out, _ = _cli(capsys, "compare", *scene, "--method", "reference:LSODA",
+    code, out, _ = run_cli(capsys, "compare", *scene, "--method", "reference:LSODA",
                         "--method", "reference:Radau,rtol=1e-8")
     assert code == 0, out
     assert "verdict: AGREE" in out and "tolerances: rotation 0.05 deg" in out
-    code, out, _ = _cli(capsys, "compare", *scene, "--method", "reference:LSODA",
+    code, out, _ = run_cli(capsys, "compare", *scene, "--method", "reference:LSODA",
                         "--method", "reference:RK45,rtol=1e-3,atol=1e-3", "--tol-force-rel", "0",
                         "--tube-force-rel", "0")
     assert code == 1 and "DISAGREE" in out
-    code, _, err = _cli(capsys, "compare", *scene, "--method", "reference:LSODA",
+    code, _, err = run_cli(capsys, "compare", *scene, "--method", "reference:LSODA",
                         "--method", "reference:RK45,timeout=1e-9")
     assert code == 3 and "failed" in err
 
@@ -182,6 +175,6 @@ def test_compare_cli_exit_codes(capsys):
     (["--tube-dt-s", "nan"], "--tube-dt-s = nan"),
 ])
 def test_compare_cli_bad_input_is_one_line_exit_2(capsys, extra, message):
-    code, _, err = _cli(capsys, "compare", "--bundle", "twin", *extra)
+    code, _, err = run_cli(capsys, "compare", "--bundle", "twin", *extra)
     assert code == 2
     assert message in err and err.count("\n") == 1

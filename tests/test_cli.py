@@ -6,23 +6,14 @@ import sys
 
 import pytest
 
-from comparison.cli import main
 from comparison.metrics import METRIC_KEYS
 from reference.scene import KEYS
 
-
-def _run(capsys, *argv):
-    """Run the CLI in-process; argparse's usage errors arrive as SystemExit."""
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import run_cli
 
 
 def test_simulate_json_has_every_metric_and_scene_key(capsys):
-    code, out, err = _run(capsys, "simulate", "--bundle", "quad", "--ice-mm", "20", "--t-end", "5", "--json")
+    code, out, err = run_cli(capsys, "simulate", "--bundle", "quad", "--ice-mm", "20", "--t-end", "5", "--json")
     assert code == 0, err
     record = json.loads(out)
     assert set(METRIC_KEYS) <= set(record) and set(KEYS) <= set(record)
@@ -32,9 +23,9 @@ def test_simulate_json_has_every_metric_and_scene_key(capsys):
 
 
 def test_simulate_table_and_explain(capsys):
-    code, out, _ = _run(capsys, "simulate", "--bundle", "twin", "--ice-mm", "10", "--t-end", "3")
+    code, out, _ = run_cli(capsys, "simulate", "--bundle", "twin", "--ice-mm", "10", "--t-end", "3")
     assert code == 0 and "max_rotation_deg" in out
-    code, out, _ = _run(capsys, "explain", "--bundle", "twin", "--ice-mm", "30")
+    code, out, _ = run_cli(capsys, "explain", "--bundle", "twin", "--ice-mm", "30")
     assert code == 0
     assert "56713.8" in out and "3132.2" in out and "1268.4" in out and "7937.3" in out
 
@@ -54,13 +45,13 @@ def test_simulate_table_and_explain(capsys):
     (["simulate", "--bundle", "quad", "--uf", "python"], "not an option of the reference engine"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, fragment):
-    code, out, err = _run(capsys, *argv)
+    code, out, err = run_cli(capsys, *argv)
     assert code == 2 and out == ""
     assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
 
 
 def test_solver_failure_exits_3(capsys):
-    code, out, err = _run(capsys, "simulate", "--bundle", "quad", "--ice-mm", "30", "--method", "RK45",
+    code, out, err = run_cli(capsys, "simulate", "--bundle", "quad", "--ice-mm", "30", "--method", "RK45",
                           "--rtol", "1e-13", "--atol", "1e-15", "--timeout", "0.05", "--json")
     assert code == 3 and json.loads(out)["status"] == "timeout" and "solver failure" in err
 
@@ -90,6 +81,6 @@ def test_missing_exudyn_is_bad_input_not_a_traceback():
 def test_unwritable_output_directory_is_one_line_exit_2(capsys, tmp_path, command):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
-    code, _, err = _run(capsys, *command, "--out", str(blocker / "out"))
+    code, _, err = run_cli(capsys, *command, "--out", str(blocker / "out"))
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
     assert str(blocker) in err

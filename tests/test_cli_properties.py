@@ -10,8 +10,9 @@ import math
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from comparison.cli import main
 from reference.scene import KEYS
+
+from conftest import run_cli
 
 GROUP_KEYS = [k.split(".", 1) for k in KEYS]
 VALID_SETS = ["spacer.damping_ratio=0.1", "ice.density=917", "model.cable_law=exact",
@@ -111,11 +112,7 @@ def test_cli_never_crashes(tmp_path_factory, capsys, text, argv, use_file):
         path = tmp_path_factory.mktemp("scn") / "s.toml"
         path.write_text(text, encoding="utf-8")
         argv = argv + ["--scenario", str(path)]
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse usage errors
-        code = exc.code
-    _, err = capsys.readouterr()
+    code, _, err = run_cli(capsys, *argv)
     event(f"exit {code}")
     assert code in (0, 2, 3), (argv, text, err)
     assert "Traceback" not in err

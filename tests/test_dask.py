@@ -9,8 +9,9 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from comparison import cluster as cluster_mod  # noqa: E402
-from comparison.cli import main  # noqa: E402
 from comparison.store import Store  # noqa: E402
+
+from conftest import run_cli  # noqa: E402
 
 SWEEP = ["sweep", "--bundle", "quad", "--vary", "ice.thickness=0.02,0.04", "--method",
          "reference:LSODA", "--method", "multibody:DOPRI5", "--t-end", "1", "--no-progress"]
@@ -23,21 +24,16 @@ def scheduler():
         yield cluster.scheduler_address
 
 
-def _cli(capsys, *argv):
-    code = main(list(argv))
-    return code, *capsys.readouterr()
-
-
 def _records(root):
     store = Store(root)
     return {k: store.get(k) for k in store.keys()}
 
 
 def test_sweep_on_the_cluster_equals_a_local_sweep_and_resumes(tmp_path, capsys, scheduler):
-    code, out, err = _cli(capsys, *SWEEP, "--scheduler", scheduler, "--out", str(tmp_path / "d"))
+    code, out, err = run_cli(capsys, *SWEEP, "--scheduler", scheduler, "--out", str(tmp_path / "d"))
     assert code == 0, out + err
     assert "(4 computed, 0 from the store)" in out
-    code, out, err = _cli(capsys, *SWEEP, "--workers", "1", "--out", str(tmp_path / "l"))
+    code, out, err = run_cli(capsys, *SWEEP, "--workers", "1", "--out", str(tmp_path / "l"))
     assert code == 0, out + err
 
     on_cluster, local = _records(tmp_path / "d" / "store"), _records(tmp_path / "l" / "store")
@@ -46,7 +42,7 @@ def test_sweep_on_the_cluster_equals_a_local_sweep_and_resumes(tmp_path, capsys,
         assert record.ok and record.metrics == local[key].metrics     # bit for bit
         assert record.effective_settings == local[key].effective_settings
 
-    code, out, err = _cli(capsys, *SWEEP, "--scheduler", scheduler, "--out", str(tmp_path / "d"))
+    code, out, err = run_cli(capsys, *SWEEP, "--scheduler", scheduler, "--out", str(tmp_path / "d"))
     assert code == 0 and "(0 computed, 4 from the store)" in out, out + err
 
 
@@ -54,9 +50,9 @@ def test_reproduce_on_the_cluster(tmp_path, capsys, scheduler):
     argv = ["reproduce", "--out", str(tmp_path), "--bundles", "twin", "--thicknesses", "10",
             "--t-end", "0.5", "--method", "reference:LSODA", "--method", "reference:DOP853",
             "--no-progress", "--scheduler", scheduler]
-    code, out, err = _cli(capsys, *argv)
+    code, out, err = run_cli(capsys, *argv)
     assert code == 0 and "2 computed" in out, out + err
-    code, out, err = _cli(capsys, *argv)
+    code, out, err = run_cli(capsys, *argv)
     assert code == 0 and "0 computed, 2 from the store" in out, out + err
 
 
@@ -68,7 +64,7 @@ def test_reproduce_on_the_cluster(tmp_path, capsys, scheduler):
 ])
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, command):
     monkeypatch.setattr(cluster_mod, "CONNECT_TIMEOUT_S", 0.5)
-    code, out, err = _cli(capsys, *command, "--out", str(tmp_path), "--scheduler",
+    code, out, err = run_cli(capsys, *command, "--out", str(tmp_path), "--scheduler",
                           "tcp://127.0.0.1:9")
     assert code == 2
     assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:9': cannot connect" in err

@@ -5,10 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from comparison.cli import main
 from comparison.engines import MethodSpec, run
 from reference.result import Status
 from reference.scene import preset
+
+from conftest import run_cli
 
 EXTREME = {
     "100 mm ice": {"ice.thickness": 0.100},
@@ -41,9 +42,9 @@ def test_no_ice_means_no_motion():
 
 
 def test_runaway_run_is_stopped_by_the_wall_clock_limit(capsys):
-    code = main(["simulate", "--bundle", "quad", "--ice-mm", "100", "--engine", "multibody", "--uf", "python",
-                 "--method", "RK44", "--step", "1e-6", "--timeout", "0.5", "--json"])
-    out, err = capsys.readouterr()
+    code, out, err = run_cli(capsys, "simulate", "--bundle", "quad", "--ice-mm", "100", "--engine",
+                             "multibody", "--uf", "python", "--method", "RK44", "--step", "1e-6",
+                             "--timeout", "0.5", "--json")
     record = json.loads(out)
     assert code == 3 and record["status"] == "timeout"
     assert err.startswith("spacer-xcheck simulate: solver failure:") and err.count("\n") == 1

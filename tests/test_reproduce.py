@@ -5,20 +5,13 @@ import dataclasses
 
 import pytest
 
-from comparison.cli import main
 from comparison.report import claims
 from comparison.store import Store
 
+from conftest import run_cli
+
 PAIR = ["--method", "reference:LSODA", "--method", "reference:DOP853"]
 """Two independent integrators of the reference engine: fast, and they must agree."""
-
-
-def _cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    return code, *capsys.readouterr()
 
 
 def test_reproduce_writes_every_output_and_resumes(tmp_path, capsys):
@@ -27,7 +20,7 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, capsys):
     (out / "stability_quad.png").write_bytes(_tiny_png())  # as the stability command would
     argv = ["reproduce", "--out", str(out), "--bundles", "quad", "--thicknesses", "10,60",
             "--t-end", "3", "--workers", "1", "--no-progress", *PAIR]
-    code, stdout, err = _cli(capsys, *argv)
+    code, stdout, err = run_cli(capsys, *argv)
     assert code == 0, stdout + err
     for name in ("fig5_static_positions.png", "fig6_rotation.png", "fig7_peak_spacer_force.png",
                  "history_quad_60mm.png", "results.csv", "agreement.csv", "report.md",
@@ -53,7 +46,7 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, capsys):
     assert [r["verdict"] for r in rows] == ["agree", "agree"]
     assert "4 computed" in stdout and "quad      60 mm  agree" in stdout
 
-    code, stdout, _ = _cli(capsys, *argv)
+    code, stdout, _ = run_cli(capsys, *argv)
     assert code == 0 and "0 computed, 4 from the store" in stdout
 
 
@@ -62,7 +55,7 @@ def test_reproduce_exit_1_on_disagreement(tmp_path, capsys):
             "--t-end", "2", "--workers", "1", "--no-progress", "--method", "reference:LSODA",
             "--method", "reference:RK45,rtol=1e-3,atol=1e-3", "--tol-force-rel", "0",
             "--tube-force-rel", "0"]
-    code, stdout, _ = _cli(capsys, *argv)
+    code, stdout, _ = run_cli(capsys, *argv)
     assert code == 1 and "disagree" in stdout
     with open(tmp_path / "agreement.csv") as f:
         assert next(csv.DictReader(f))["max_spacer_force_N_verdict"] == "fail"
@@ -79,7 +72,7 @@ def test_reproduce_exit_1_on_disagreement(tmp_path, capsys):
     (["--method", "reference:Nope"], "must be one of"),
 ])
 def test_reproduce_bad_input_exit_2(tmp_path, capsys, extra, message):
-    code, _, err = _cli(capsys, "reproduce", "--out", str(tmp_path), *extra)
+    code, _, err = run_cli(capsys, "reproduce", "--out", str(tmp_path), *extra)
     assert code == 2 and message in err
 
 
@@ -139,7 +132,7 @@ def test_reproduce_default_engines_on_one_scene(tmp_path, capsys):
     """Both engines (reference LSODA, multibody DOPRI5) at their defaults agree on quad 40 mm
     (~5 s: the one cross-engine check of the default suite)."""
     pytest.importorskip("exudyn")
-    code, stdout, err = _cli(capsys, "reproduce", "--out", str(tmp_path), "--bundles", "quad",
+    code, stdout, err = run_cli(capsys, "reproduce", "--out", str(tmp_path), "--bundles", "quad",
                              "--thicknesses", "40", "--workers", "2", "--no-progress")
     assert code == 0, stdout + err
 
@@ -148,7 +141,7 @@ def test_reproduce_when_every_run_fails_still_writes_everything(tmp_path, capsys
     argv = ["reproduce", "--out", str(tmp_path), "--bundles", "twin", "--thicknesses", "10",
             "--workers", "1", "--no-progress", "--method", "reference:RK45,timeout=1e-9",
             "--method", "reference:DOP853,timeout=1e-9"]
-    code, stdout, err = _cli(capsys, *argv)
+    code, stdout, err = run_cli(capsys, *argv)
     assert code == 3 and "failed" in err
     for name in ("fig5_static_positions.png", "fig6_rotation.png", "results.csv",
                  "agreement.csv", "report.md", "report.html"):

@@ -5,10 +5,11 @@ import sys
 
 import pytest
 
-from comparison.cli import main
 from comparison.commands.sweep import parse_vary
 from comparison.errors import ArgumentError
 from comparison.store import Store
+
+from conftest import run_cli
 
 PAIR = ["--method", "reference:LSODA", "--method", "reference:DOP853"]
 """Two independent integrators of the reference engine: fast, and they must agree."""
@@ -16,14 +17,6 @@ SCENARIO = """bundle = "quad"
 [ice]
 thickness = 0.040
 """
-
-
-def _cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:  # argparse usage errors
-        code = exc.code
-    return code, *capsys.readouterr()
 
 
 @pytest.fixture
@@ -38,7 +31,7 @@ def test_grid_of_a_range_and_a_list_writes_every_output_and_resumes(tmp_path, ca
     argv = ["sweep", "--scenario", scenario, "--vary", "spacer.damping_ratio=0.1:0.3:2",
             "--vary", "model.cable_law=polynomial,exact", *PAIR, "--t-end", "0.5",
             "--workers", "1", "--no-progress", "--out", str(out)]
-    code, stdout, err = _cli(capsys, *argv)
+    code, stdout, err = run_cli(capsys, *argv)
     assert code == 0, stdout + err
     assert "8 runs (8 computed, 0 from the store) of 4 scenes" in stdout
     assert "spacer.damping_ratio=0.3, model.cable_law=exact: agree" in stdout
@@ -62,13 +55,13 @@ def test_grid_of_a_range_and_a_list_writes_every_output_and_resumes(tmp_path, ca
     assert {s["ice.thickness"] for s in scenes} == {0.04}            # the scenario's value
     assert {s["spacer.damping_ratio"] for s in scenes} == {0.1, 0.3}
 
-    code, stdout, _ = _cli(capsys, *argv)
+    code, stdout, _ = run_cli(capsys, *argv)
     assert code == 0 and "(0 computed, 8 from the store)" in stdout
 
 
 def test_one_method_has_no_agreement_table(tmp_path, capsys):
     out = tmp_path / "out"
-    code, stdout, err = _cli(capsys, "sweep", "--bundle", "twin", "--vary",
+    code, stdout, err = run_cli(capsys, "sweep", "--bundle", "twin", "--vary",
                              "ice.shedding_subconductor=1:2:2", "--method", "reference:LSODA",
                              "--t-end", "0.3", "--workers", "1", "--out", str(out))
     assert code == 0, stdout + err
@@ -77,7 +70,7 @@ def test_one_method_has_no_agreement_table(tmp_path, capsys):
 
 
 def test_exit_1_when_the_methods_disagree(tmp_path, capsys):
-    code, stdout, err = _cli(capsys, "sweep", "--bundle", "twin", "--vary",
+    code, stdout, err = run_cli(capsys, "sweep", "--bundle", "twin", "--vary",
                              "ice.thickness=0.03", "--method", "reference:LSODA",
                              "--method", "reference:RK45,rtol=1e-2", "--t-end", "0.5",
                              "--tol-rotation-deg", "0", "--tol-force-rel", "0",
@@ -89,13 +82,13 @@ def test_exit_1_when_the_methods_disagree(tmp_path, capsys):
 def test_a_timed_out_run_is_stored_listed_and_exit_3(tmp_path, capsys):
     argv = ["sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01,0.02", "--method",
             "reference:LSODA", "--timeout", "1e-6", "--workers", "1", "--out", str(tmp_path)]
-    code, stdout, err = _cli(capsys, *argv)
+    code, stdout, err = run_cli(capsys, *argv)
     assert code == 3, stdout + err
     assert err.count("timeout: wall-clock limit") == 2 and "ice.thickness=0.02" in err
     store = Store(tmp_path / "store")
     assert [store.get(k).status for k in store.keys()] == ["timeout", "timeout"]
     assert "## Failed runs (2)" in (tmp_path / "report.md").read_text()
-    code, stdout, _ = _cli(capsys, *argv)
+    code, stdout, _ = run_cli(capsys, *argv)
     assert code == 3 and "(0 computed, 2 from the store)" in stdout   # stored, not retried
 
 
@@ -145,7 +138,7 @@ BAD = [
 
 @pytest.mark.parametrize("extra, message", BAD, ids=[m for _, m in BAD])
 def test_bad_input_is_one_line_exit_2_and_nothing_runs(tmp_path, capsys, extra, message):
-    code, stdout, err = _cli(capsys, "sweep", "--bundle", "quad", *extra, "--out", str(tmp_path))
+    code, stdout, err = run_cli(capsys, "sweep", "--bundle", "quad", *extra, "--out", str(tmp_path))
     assert code == 2, stdout + err
     assert err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "store").exists()
@@ -156,14 +149,14 @@ def test_bad_input_is_one_line_exit_2_and_nothing_runs(tmp_path, capsys, extra, 
     (["--scenario", "no/such/file.toml"], "cannot be read"),
 ])
 def test_a_scene_is_required(tmp_path, capsys, extra, message):
-    code, _, err = _cli(capsys, "sweep", "--vary", "ice.thickness=0.01", *extra,
+    code, _, err = run_cli(capsys, "sweep", "--vary", "ice.thickness=0.01", *extra,
                         "--out", str(tmp_path))
     assert code == 2 and err.count("\n") == 1 and message in err, err
 
 
 def test_missing_dask_is_exit_2_with_the_install_hint(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)   # import distributed -> ImportError
-    code, _, err = _cli(capsys, "sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01",
+    code, _, err = run_cli(capsys, "sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01",
                         "--scheduler", "tcp://127.0.0.1:8786", "--out", str(tmp_path))
     assert code == 2 and err.count("\n") == 1
     assert "install the cluster extra: pip install -e '.[cluster]'" in err
