@@ -6,8 +6,11 @@ vertical cable spring cancel exactly (docs/model.md §3), so the vertical spring
 is just ``-P_z(z)``.  (The Exudyn formulation keeps both terms; agreement shows
 the cancellation.)
 
-Everything is written for one state; :func:`member_forces` and
-:func:`spacer_law` also broadcast over a leading time axis for post-processing.
+Everything is written for one state in array form; :func:`member_forces` and
+:func:`spacer_law` also broadcast over a leading time axis for post-processing.  What the
+integrators call, :func:`rhs` and :func:`jacobian`, is the same arithmetic on plain Python
+floats (:mod:`reference.scalar_rhs`, several times faster for these tiny systems); the tests
+hold the two forms equal.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reference.lumping import LumpedSystem
+from reference.scalar_rhs import ScalarRhs
 
 
 @dataclass(frozen=True)
@@ -39,8 +43,8 @@ class Equations:
         incidence[np.arange(len(i)), i] = 1.0
         incidence[np.arange(len(i)), j] = -1.0
         # Member k pushes +F e on i and -F e on j: nodal force = incidence^T (F e); its
-        # end-to-end vector r_j - r_i is -incidence @ r.  Matrix products keep the hot path to
-        # a few numpy calls (the system is tiny, so call overhead is what costs).
+        # end-to-end vector r_j - r_i is -incidence @ r.  Matrix products keep the array form
+        # (time stacks, statics) to a few numpy calls.
         setattr_ = object.__setattr__
         setattr_(self, "incidence", incidence)
         setattr_(self, "difference_t", -incidence.T)
@@ -51,6 +55,8 @@ class Equations:
         # Tabulated cable laws as plain lists for the scalar lookup of tabulated_load.
         setattr_(self, "tables", None if s.cable_tables is None else tuple(
             (t.knots.tolist(), t.coefficients.tolist()) for t in s.cable_tables))
+        # The integrators' hot path: the same arithmetic for one state on plain floats.
+        setattr_(self, "one_state", ScalarRhs(s, self.reference, self.tables))
 
 
 def spacer_law(system: LumpedSystem, elongation):
@@ -187,9 +193,8 @@ def rhs(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
     numpy.ndarray, shape (4n,)
         (v [m/s], acceleration [m/s^2]).
     """
-    n2 = 2 * eq.system.n
-    q, v = y[:n2], y[n2:]
-    return np.concatenate([v, nodal_forces(eq, q, v) * eq.inv_mass])
+    # (v, M^-1 nodal_forces(q, v)), computed on plain floats (reference.scalar_rhs).
+    return eq.one_state(t, y)
 
 
 def force_jacobians(eq: Equations, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -234,16 +239,11 @@ def jacobian(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (4n, 4n)
-        Blocks [[0, I], [M^-1 dF/dq, M^-1 dF/dv]] [1/s^2 and 1/s in the lower blocks].
+        Blocks [[0, I], [M^-1 dF/dq, M^-1 dF/dv]] [1/s^2 and 1/s in the lower blocks], with
+        dF/dq and dF/dv those of :func:`force_jacobians`, computed on plain floats
+        (:mod:`reference.scalar_rhs`).
     """
-    n2 = 2 * eq.system.n
-    kq, kv = force_jacobians(eq, y[:n2], y[n2:])
-    inv_m = eq.inv_mass[:, None]
-    jac = np.zeros((2 * n2, 2 * n2))
-    jac[:n2, n2:] = np.eye(n2)
-    jac[n2:, :n2] = inv_m * kq
-    jac[n2:, n2:] = inv_m * kv
-    return jac
+    return eq.one_state.jacobian(t, y)
 
 
 def mechanical_energy(eq: Equations, q, v):
