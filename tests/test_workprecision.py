@@ -2,6 +2,7 @@
 
 import csv
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from comparison.output.tables import write_work_precision_csv
 from comparison.peaks import PEAK_KEYS
 from comparison.store import Store
 from comparison.studies.converged import relative_errors, relative_rms_error
+from comparison.studies import work_precision
 from comparison.studies.work_precision import Line, run_work_precision
 from reference.scene import preset
 
@@ -110,7 +112,9 @@ def test_default_points_are_the_engines_defaults():
                    and l.extra == extra and l.role == "main" for l in default_lines())
 
 
-def test_timeout_is_rerun_serially_and_reported(tmp_path):
+def test_a_starved_timeout_is_rerun_serially_and_reported(tmp_path, monkeypatch):
+    # Every timeout counts as starved here (no share reaches 2): the re-run path runs.
+    monkeypatch.setattr(work_precision, "STARVED_CPU_SHARE", 2.0)
     lines = [Line("reference", "ExplicitEuler", "", "step", (1e-6,))]
     scene = preset("quad").with_({"ice.thickness": 0.04})
     result = run_work_precision(scene, t_end=0.3, lines=lines, n_timings=1, timeout=0.05,
@@ -121,6 +125,27 @@ def test_timeout_is_rerun_serially_and_reported(tmp_path):
     text = render_markdown(work_precision_blocks(result))
     assert "timeout 1" in text and "timeout per run 0.05 s" in text
     assert "load average" in text and "CPU" in text
+
+
+def test_a_timeout_that_had_the_cpu_is_not_rerun(tmp_path):
+    # One worker on its own gets a whole CPU: a timeout there is slowness, not starvation.
+    lines = [Line("reference", "ExplicitEuler", "", "step", (1e-6,))]
+    scene = preset("quad").with_({"ice.thickness": 0.04})
+    result = run_work_precision(scene, t_end=0.3, lines=lines, n_timings=1, timeout=0.2,
+                                store=Store(tmp_path / "store"), workers=1, progress=False)
+    (p,) = result.points
+    assert p.status == "timeout" and not p.rerun_serially
+    assert "not re-run: it had the CPU for" in p.message
+
+
+def test_starvation_is_judged_by_the_cpu_share_of_the_timed_run():
+    def record(cpu, wall):
+        return SimpleNamespace(solver_stats={"cpu_min_s": cpu, "time_min_s": wall})
+
+    assert work_precision.starved(record(5.0, 20.0))          # a quarter of a CPU
+    assert not work_precision.starved(record(19.5, 20.0))     # had it all along
+    assert work_precision.starved(SimpleNamespace(solver_stats={}))  # unknown: re-run
+    assert work_precision.cpu_share(record(10.0, 20.0)) == pytest.approx(0.5)
 
 
 def test_cheapest_method_per_level_per_scene_and_over_all():

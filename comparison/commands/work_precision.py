@@ -40,8 +40,8 @@ def register(sub) -> None:
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
                    help=f"wall-clock limit per run [s] (default {DEFAULT_TIMEOUT_S:g}); a point "
-                        "that hits it is re-run once on its own, and reported as timed out if "
-                        "it hits it again")
+                        "that hits it while it had under 80%% of a CPU is re-run once on its "
+                        "own; a timeout is reported as such")
     add_execution_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="2 points per method, t_end 1 s, 1 timing (for tests)")

@@ -18,6 +18,7 @@ from comparison.output.document import write_document
 from comparison.output.study_files import DISPLAY_UNITS, key_header, shown_value
 from comparison.output.tables import write_study_agreement_csv, write_study_results_csv
 from comparison.studies.stability_theory import STABILITY_MODELS, region_extents
+from comparison.studies.work_precision import STARVED_CPU_SHARE
 from reference.conductors import line_label
 from reference.scene import PARAMETERS
 
@@ -135,7 +136,8 @@ def work_precision_blocks(result: WorkPrecisionResult) -> list[tuple]:
               f"rtol {ref.check.settings['rtol']:g}.  Time = min of up to {result.n_timings} "
               f"integrations after a warm-up (wall: the engine's integration clock; CPU: the "
               f"worker's process time of the whole run, build and static solve included); "
-              f"timeout per run {timeout} (a point that timed out is re-run once on its own); "
+              f"timeout per run {timeout} (a point that timed out with under "
+              f"{STARVED_CPU_SHARE:.0%} of a CPU is re-run once on its own); "
               f"study wall time {result.wall_time_s:.0f} s."),
         ("p", "Every engine's peak force, peak time and max rotation are read the same way: on "
               "a cubic Hermite interpolant of the run's own states (positions and velocities) "

@@ -13,7 +13,8 @@ Conventions follow DiffEqDevTools/SciMLBenchmarks:
 * the time of a point is the minimum of up to N integrations after a short warm-up
   (repeats stop early once their total passes a time budget, so one slow point does not
   dominate the run; the count is recorded), with the worker's CPU time beside it; a point that
-  times out beside other workers is re-run once on its own;
+  times out while starved of CPU by the other workers (:func:`starved`) is re-run once on its
+  own;
 * a failed or timed-out point is kept with NaN errors and its reason, never dropped;
 * solver statistics (steps, RHS calls, Jacobians, rejected steps) are kept per point.
 
@@ -332,6 +333,24 @@ class WorkPrecisionResult:
         return min(ok, key=lambda p: p.time_s) if ok else None
 
 
+STARVED_CPU_SHARE = 0.8
+"""A timed-out point whose worker had less CPU time than this share of its wall time was
+starved by the other workers and is re-run on its own; at or above it, it is just slow."""
+
+
+def cpu_share(record: RunRecord) -> float:
+    """CPU time / wall time of a point's (first) timed run [-]; NaN if either is unknown."""
+    cpu = record.solver_stats.get("cpu_min_s", math.nan)
+    wall = record.solver_stats.get("time_min_s", math.nan)
+    return cpu / wall if wall and wall > 0 else math.nan
+
+
+def starved(record: RunRecord) -> bool:
+    """The point was starved of CPU (share below :data:`STARVED_CPU_SHARE`, or unknown)."""
+    share = cpu_share(record)
+    return not share >= STARVED_CPU_SHARE
+
+
 def _point_key(task: Task, ref: ConvergedReference, n_timings: int, budget: float,
                serial: bool = False) -> str:
     payload = {"run": task.key, "study": "work-precision", "reference": ref.record.key,
@@ -392,7 +411,13 @@ def run_work_precision(scene: Scene, *, t_end: float = 60.0, lines: list[Line] |
                              worker=worker).records)
     # A point that timed out beside other workers may only have been starved of CPU: it is run
     # once more on its own (one process), and both outcomes are kept in the record's message.
-    again = [i for i, rec in enumerate(records) if rec.status == "timeout"]
+    # One that had the CPU all along is slow, not starved: running it again alone would only
+    # spend another timeout to learn the same.
+    again = [i for i, rec in enumerate(records) if rec.status == "timeout" and starved(rec)]
+    records = [dataclasses.replace(rec, message=f"{rec.message} (not re-run: it had the CPU for "
+                                                f"{cpu_share(rec):.0%} of its wall time)")
+               if rec.status == "timeout" and i not in again else rec
+               for i, rec in enumerate(records)]
     if again:
         serial = [dataclasses.replace(tasks[i], key=_point_key(tasks[i], reference, n_timings,
                                                                time_budget_s, serial=True))
