@@ -149,8 +149,6 @@ def test_starvation_is_judged_by_the_cpu_share_of_the_timed_run():
 
 
 def test_cheapest_method_per_level_per_scene_and_over_all():
-    from types import SimpleNamespace
-
     from comparison.output.summaries import cheapest_rows
     from comparison.studies.work_precision import WorkPoint, WorkPrecisionResult
 
