@@ -157,8 +157,12 @@ def integrate(f: Rhs, y0: np.ndarray, t_end: float, step: float, method: str, *,
     n_steps = max(1, int(math.ceil(t_end / step - 1e-9)))
     every_step = sample_at is None
     grid = np.asarray(sample_at, dtype=float) if not every_step else None
-    out_t, out_y = [0.0], [y]
+    # Steps that hold output samples, as (t0, y0, f0, t1, y1, f1, samples in the step): they
+    # are interpolated together after the loop, one vectorised Hermite instead of one per step.
+    sampled: list[tuple] = []
+    ends_t, ends_y = [0.0], [y]
     next_sample = 1
+    next_time = grid[1] if grid is not None and len(grid) > 1 else math.inf
     status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
     steps = 0
     start = time.perf_counter()
@@ -169,47 +173,59 @@ def integrate(f: Rhs, y0: np.ndarray, t_end: float, step: float, method: str, *,
         t_new = t_end if k == n_steps - 1 else (k + 1) * step
         # One evaluation per step is already counted in k1; the others happen inside the scheme.
         rhs_calls += per_step - 1
-        blown = (f"non-finite state at t = {t_new:.6g} s" if not np.all(np.isfinite(y_new))
-                 else runaway_reason(y_new[:half], t_new, limit=runaway))
-        if blown:
-            status, message = Status.DIVERGED, blown
-            break
+        # One cheap guard per step (a NaN or inf makes the sum non-finite); the reason is
+        # worked out only when it trips.
+        if not (math.isfinite(y_new.sum()) and np.abs(y_new[:half]).max() <= runaway):
+            blown = (f"non-finite state at t = {t_new:.6g} s" if not np.all(np.isfinite(y_new))
+                     else runaway_reason(y_new[:half], t_new, limit=runaway))
+            if blown:
+                status, message = Status.DIVERGED, blown
+                break
         k1_new = f(t_new, y_new)
         rhs_calls += 1
         steps += 1
         if every_step:
-            out_t.append(t_new)
-            out_y.append(y_new)
-        else:
+            ends_t.append(t_new)
+            ends_y.append(y_new)
+        elif t_new >= next_time:
             stop = int(np.searchsorted(grid, t_new, side="right"))
-            if stop > next_sample:
-                ts = grid[next_sample:stop]
-                out_t.extend(ts)
-                out_y.extend(_hermite(t, y, k1, t_new, y_new, k1_new, ts))
-                next_sample = stop
+            sampled.append((t, y, k1, t_new, y_new, k1_new, stop - next_sample))
+            next_sample = stop
+            next_time = grid[stop] if stop < len(grid) else math.inf
         t, y, k1 = t_new, y_new, k1_new
         if timeout is not None and time.perf_counter() - start > timeout:
             if k < n_steps - 1:
                 status, message = Status.TIMEOUT, f"wall-clock limit {timeout:g} s reached at t = {t:.6g} s"
             break
-    return FixedStepRun(np.asarray(out_t), np.asarray(out_y), status, message, steps, rhs_calls,
+    if every_step:
+        times, states = np.asarray(ends_t), np.asarray(ends_y)
+    else:
+        times = grid[:next_sample]
+        states = np.concatenate([np.asarray(y0, dtype=float)[None, :],
+                                 _hermite(sampled, times[1:], len(y0))])
+    return FixedStepRun(times, states, status, message, steps, rhs_calls,
                         time.perf_counter() - start)
 
 
-def _hermite(t0, y0, f0, t1, y1, f1, ts) -> list[np.ndarray]:
-    """Cubic Hermite interpolant of one step at times ts (t0 < ts <= t1).
+def _hermite(steps: list[tuple], ts: np.ndarray, dim: int) -> np.ndarray:
+    """Cubic Hermite interpolant of each step at its samples, all steps at once.
 
-    Hand-written on purpose: it runs once per step in the stability sweeps, and
-    ``scipy.interpolate.CubicHermiteSpline`` built per step gives the same values (to 2e-16)
-    but costs 102 us against 21 us here (16 states, 2 samples; measured).
+    ``steps`` holds (t0, y0, f0, t1, y1, f1, count) per step with ``count`` of the sample times
+    ``ts`` in (t0, t1], in order; ``dim`` is the state size.  Hand-written and batched on purpose: built per step,
+    ``scipy.interpolate.CubicHermiteSpline`` costs 102 us and a per-step numpy Hermite 15 us,
+    more than the right-hand side itself (measured); batched it is well under 1 us a sample.
     """
-    h = t1 - t0
-    s = ((np.asarray(ts) - t0) / h)[:, None]
+    if not steps:
+        return np.empty((0, dim))
+    t0, y0, f0, t1, y1, f1, count = (np.asarray(column) for column in zip(*steps))
+    rows = np.repeat(np.arange(len(steps)), count)
+    h = (t1 - t0)[rows][:, None]
+    s = (ts - t0[rows])[:, None] / h
     h00 = (1 + 2 * s) * (1 - s) ** 2
     h10 = s * (1 - s) ** 2
     h01 = s**2 * (3 - 2 * s)
     h11 = s**2 * (s - 1)
-    return list(h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1)
+    return h00 * y0[rows] + h10 * h * f0[rows] + h01 * y1[rows] + h11 * h * f1[rows]
 
 
 def solve(system: LumpedSystem, method: str = "RK4", *, step: float | None = None,
