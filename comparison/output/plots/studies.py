@@ -13,6 +13,7 @@ from matplotlib.transforms import blended_transform_factory
 
 from typing import TYPE_CHECKING
 
+from comparison.output.plots.labels import LabelRequest, place_labels
 from comparison.output.plots.style import CLASS_COLORS, OKABE_ITO, plt, save_figure
 
 if TYPE_CHECKING:  # annotations only: figures read the results they are given
@@ -45,6 +46,8 @@ FAILURE_MARKERS = {"diverged": "X", "solver_stopped": "v", "timeout": "d", "erro
 FAILURE_LABELS = {"diverged": "diverged", "solver_stopped": "solver stopped",
                   "timeout": "timed out", "error": "raised"}
 _STYLES = ("-", "--", ":", "-.")
+LABEL_ROOM_DECADES = 1.8
+"""Empty x range [decades] right of the largest rtol of the convergence chart, for labels."""
 
 
 def _family(method: str) -> tuple[str, str]:
@@ -65,9 +68,12 @@ def _line_style(line) -> dict:
     return dict(color=colour, marker=ENGINE_MARKERS.get(line.engine, "^"), linestyle=style)
 
 
-def _short_label(line) -> str:
-    text = line.method + ("" if line.engine == "reference" or line.method != "ExplicitEuler"
-                          else " (mb)")
+def _short_label(line, shared=frozenset()) -> str:
+    """The method label of a line: its method, the engine only where both engines draw a
+    method of that name (``shared``), the fine phase and an alternative implementation."""
+    text = line.method
+    if line.method in shared:
+        text += " (ref)" if line.engine == "reference" else " (mb)"
     if line.tag.startswith("default"):
         text += " + fine phase"
     if line.role == "implementation":
@@ -75,11 +81,26 @@ def _short_label(line) -> str:
     return text
 
 
-def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool) -> dict[str, int]:
-    """Draw the lines of one panel; returns failure counts by status."""
+def _shared_methods(lines) -> frozenset:
+    """Methods that more than one engine draws among ``lines`` (their labels name the engine)."""
+    engines: dict[str, set] = {}
+    for line in lines:
+        engines.setdefault(line.method, set()).add(line.engine)
+    return frozenset(m for m, e in engines.items() if len(e) > 1)
+
+
+def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool,
+               shared=frozenset()) -> tuple[dict[str, int], list[LabelRequest], list[LabelRequest]]:
+    """Draw the lines of one panel.
+
+    Returns the failure counts by status, the method labels (one per line, at its most
+    accurate setting) and, with ``label_steps``, the step labels of the fixed-step lines (at
+    their largest and smallest step), for :func:`place_labels` once the layout is final.
+    """
     floor = max(result.noise_floor(measure), ERROR_FLOOR)
     edge = blended_transform_factory(ax.transAxes, ax.transData)
     failures: dict[str, int] = {}
+    method_labels, step_labels = [], []
     for line in lines:
         pts = sorted((p for p in result.points if p.line == line), key=lambda p: -p.value)
         style = _line_style(line)
@@ -96,12 +117,13 @@ def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool) -> dict[s
             if p.is_default:
                 ax.plot(x, p.time_s, linestyle="none", marker="*", markersize=16,
                         markerfacecolor="none", markeredgecolor="black", markeredgewidth=1.2)
-            if label_steps and line.parameter == "step":
-                ax.annotate(f"{p.value:g}", (x, p.time_s), textcoords="offset points",
-                            xytext=(3, -8), fontsize=6, color=style["color"])
         if good:
-            ax.annotate(_short_label(line), (xs[-1], ys[-1]), textcoords="offset points",
-                        xytext=(4, 2), fontsize=7, color=style["color"])
+            method_labels.append(LabelRequest(_short_label(line, shared), (xs[-1], ys[-1]),
+                                              style["color"], 7.0, _neighbour(xs, ys, -1)))
+        if label_steps and line.parameter == "step":
+            ends = sorted({0, len(good) - 1}) if good else []
+            step_labels += [LabelRequest(f"{good[i].value:g}", (xs[i], ys[i]), style["color"], 6.0,
+                                         _neighbour(xs, ys, i)) for i in ends]
         for p in pts:
             if not p.ok and math.isfinite(p.time_s):
                 ax.plot(1.0, p.time_s, FAILURE_MARKERS.get(p.status, "*"), color=style["color"],
@@ -112,7 +134,28 @@ def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool) -> dict[s
     ax.set_yscale("log")
     ax.grid(True, which="major", alpha=0.3)
     ax.axvline(floor, color="0.5", linestyle=":", linewidth=1)
-    return failures
+    return failures, method_labels, step_labels
+
+
+def _neighbour(xs, ys, i: int):
+    """The point next to the end ``i`` of a line (its label faces away from it), or None."""
+    if len(xs) < 2:
+        return None
+    j = 1 if i == 0 else len(xs) - 2
+    return xs[j], ys[j]
+
+
+def _step_note(result, lines) -> str:
+    """What the step labels show and what they leave out, for the chart's reader."""
+    steps = [sorted({p.value for p in result.points if p.line == line and p.ok}, reverse=True)
+             for line in lines if line.parameter == "step"]
+    ratios = {round(a / b, 6) for s in steps for a, b in zip(s[:-1], s[1:])}
+    if not ratios:
+        return ""
+    between = (f"the step divides by {ratios.pop():g} from point to point" if len(ratios) == 1
+               else "the steps between are in the table")
+    return ("Labels: each line's method at its most accurate point (smallest rtol or step); "
+            "fixed-step lines: step h [s] at the largest and the smallest step, " + between + ".")
 
 
 def _legend_handles(failures: dict[str, int], engines, families) -> list:
@@ -145,17 +188,23 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
     """Wall time (y, log) against relative error (x, log): one panel per error measure.
 
     Both engines on the same axes: colour = method family (:data:`FAMILIES`, Okabe-Ito), marker
-    = engine, each line labelled at its end with its method, fixed-step points with their step
-    [s]; a black star marks each engine's default settings; failed points sit on the right
-    edge at the time they used, with a marker per kind.  Only the main lines (default
-    implementation) are drawn; :func:`plot_implementations` compares implementations.
+    = engine, each line labelled with its method at its most accurate point, fixed-step lines
+    with their step [s] at their first and last point (the chart says so);
+    :func:`comparison.output.plots.labels.place_labels` keeps the labels apart.  A black star
+    marks each engine's default settings; failed points sit on the right edge at the time
+    they used, with a marker per kind.  Only the main lines (default implementation) are
+    drawn; :func:`plot_implementations` compares implementations.
     """
     lines = list(dict.fromkeys(p.line for p in result.points if p.line.role == "main"))
-    fig, axes = plt.subplots(1, len(CHART_MEASURES), figsize=(6.2 * len(CHART_MEASURES), 6.4),
-                             sharey=True, squeeze=False)
+    shared = _shared_methods(lines)
+    fig, axes = plt.subplots(1, len(CHART_MEASURES), figsize=(6.2 * len(CHART_MEASURES), 7.4),
+                             sharey=True, squeeze=False, dpi=DPI)
     failures: dict[str, int] = {}
+    labels = []
     for ax, measure in zip(axes[0], CHART_MEASURES):
-        counts = _draw_lines(ax, result, measure, lines, label_steps=True)
+        counts, methods, steps = _draw_lines(ax, result, measure, lines, label_steps=True,
+                                             shared=shared)
+        labels.append(methods + steps)  # method labels first: they get the better places
         for k, n in counts.items():
             failures[k] = max(failures.get(k, 0), n)
         ax.set_xlabel(f"relative error of {result.measures[measure]} [-]")
@@ -165,8 +214,11 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
     engines = [e for e in ENGINE_MARKERS if any(l.engine == e for l in lines)]
     fig.legend(handles=_legend_handles(failures, engines, families), loc="lower center",
                ncol=3, fontsize=8.5, frameon=False)
-    fig.suptitle("Work-precision: " + _title(result), fontsize=12)
-    fig.tight_layout(rect=(0, 0.16, 1, 0.96))
+    fig.suptitle("Work-precision: " + _title(result), fontsize=12, y=0.985)
+    fig.text(0.5, 0.945, _step_note(result, lines), ha="center", fontsize=9, color="0.25")
+    fig.tight_layout(rect=(0, 0.14, 1, 0.94))
+    for ax, requests in zip(axes[0], labels):  # after the layout: placing is in display units
+        place_labels(ax, requests)
     save_figure(fig, path, tight=False, dpi=DPI)
 
 
@@ -181,8 +233,9 @@ def plot_implementations(result: WorkPrecisionResult, path: str | Path) -> None:
     alt = list(dict.fromkeys(p.line for p in result.points if p.line.role == "implementation"))
     base = [l for l in dict.fromkeys(p.line for p in result.points if p.line.role == "main")
             if any((a.engine, a.method, a.extra) == (l.engine, l.method, l.extra) for a in alt)]
-    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), dpi=DPI)
     measure = "rms_state"
+    requests = []
     floor = max(result.noise_floor(measure), ERROR_FLOOR)
     for line in base + alt:
         pts = sorted((p for p in result.points if p.line == line and p.ok
@@ -191,10 +244,11 @@ def plot_implementations(result: WorkPrecisionResult, path: str | Path) -> None:
         xs = [max(p.errors[measure], floor) for p in pts]
         ax.plot(xs, [p.time_s for p in pts], markersize=4, linewidth=1.2, **style)
         if pts:
-            ax.annotate(("ref:" if line.engine == "reference" else "mb:") + _short_label(line) + (
-                f" ({line.variant})" if line.role == "main" and line.variant else ""),
-                (xs[-1], pts[-1].time_s), textcoords="offset points", xytext=(4, 0),
-                fontsize=6.5, color=style["color"])
+            requests.append(LabelRequest(
+                ("ref:" if line.engine == "reference" else "mb:") + _short_label(line) + (
+                    f" ({line.variant})" if line.role == "main" and line.variant else ""),
+                (xs[-1], pts[-1].time_s), style["color"], 6.5,
+                _neighbour(xs, [p.time_s for p in pts], -1)))
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.grid(True, which="major", alpha=0.3)
@@ -202,6 +256,7 @@ def plot_implementations(result: WorkPrecisionResult, path: str | Path) -> None:
     ax.set_ylabel("wall time, min of runs [s]")
     ax.set_title("Implementations: solid default (analytic Jacobian / symbolic user functions),\n"
                  "dashed alternative (finite differences / Python user functions)", fontsize=9)
+    place_labels(ax, requests)
     save_figure(fig, path, dpi=DPI)
 
 
@@ -214,11 +269,14 @@ def plot_convergence(result: WorkPrecisionResult, path: str | Path) -> None:
     """
     lines = list(dict.fromkeys(p.line for p in result.points
                                if p.line.role == "main" and p.line.adaptive))
-    fig, axes = plt.subplots(1, len(CHART_MEASURES), figsize=(5.2 * len(CHART_MEASURES), 4.6),
-                             sharey=True, squeeze=False)
+    shared = _shared_methods(lines)
+    fig, axes = plt.subplots(1, len(CHART_MEASURES), figsize=(6.2 * len(CHART_MEASURES), 5.0),
+                             sharey=True, squeeze=False, dpi=DPI)
+    labels = []
     rtols = sorted({p.value for p in result.points if p.line in lines})
     for ax, measure in zip(axes[0], CHART_MEASURES):
         floor = max(result.noise_floor(measure), ERROR_FLOOR)
+        requests = []
         for line in lines:
             pts = sorted((p for p in result.points if p.line == line and p.ok
                           and math.isfinite(p.errors[measure])), key=lambda p: p.value)
@@ -226,11 +284,14 @@ def plot_convergence(result: WorkPrecisionResult, path: str | Path) -> None:
             ys = [max(p.errors[measure], floor) for p in pts]
             ax.plot([p.value for p in pts], ys, markersize=4, linewidth=1.2, **style)
             if pts:
-                ax.annotate(_short_label(line), (pts[-1].value, ys[-1]),
-                            textcoords="offset points", xytext=(3, 0), fontsize=6.5,
-                            color=style["color"])
+                # Right of the end point (every line ends at the same rtol), not along the line.
+                requests.append(LabelRequest(_short_label(line, shared), (pts[-1].value, ys[-1]),
+                                             style["color"], 6.5))
+        labels.append(requests)
         if rtols:
             ax.plot(rtols, rtols, color="0.6", linewidth=1, label="error = rtol")
+            # Every line ends at the largest rtol: room on its right for a column of labels.
+            ax.set_xlim(rtols[0] / 10 ** 0.3, rtols[-1] * 10 ** LABEL_ROOM_DECADES)
         ax.axhline(floor, color="0.5", linestyle=":", linewidth=1)
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -241,6 +302,8 @@ def plot_convergence(result: WorkPrecisionResult, path: str | Path) -> None:
     axes[0][0].legend(fontsize=8, loc="upper left")
     fig.suptitle("Convergence of the adaptive methods: " + _title(result), fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
+    for ax, requests in zip(axes[0], labels):  # after the layout and the legend
+        place_labels(ax, requests)
     save_figure(fig, path, tight=False, dpi=DPI)
 
 
