@@ -9,7 +9,7 @@ from matplotlib.text import Text
 
 from comparison.output.plots.labels import (MERGE_PT, RINGS_PT, LabelRequest, choose_boxes,
                                             place_labels)
-from comparison.output.plots.studies import _shared_methods, _short_label
+from comparison.output.plots.studies import _shared_methods, _short_label, _step_note
 from comparison.output.plots.style import plt
 
 
@@ -109,3 +109,18 @@ def test_labels_name_the_engine_only_for_a_method_both_engines_draw():
     assert [_short_label(line, shared) for line in lines] == [
         "ExplicitEuler (ref)", "ExplicitEuler (mb)", "RK45", "DOPRI5 + fine phase",
         "RK44 (python)"]
+
+
+def test_the_step_note_says_what_the_unlabelled_points_are():
+    def result(*step_lists):
+        lines = [SimpleNamespace(parameter="step", n=k) for k in range(len(step_lists))]
+        points = [SimpleNamespace(line=line, value=h, ok=True)
+                  for line, steps in zip(lines, step_lists) for h in steps]
+        return SimpleNamespace(points=points), lines
+
+    halving = _step_note(*result([0.004, 0.002, 0.001], [0.01, 0.005, 0.0025]))
+    assert "largest and the smallest step" in halving
+    assert halving.endswith("the step divides by 2 from point to point.")
+    assert _step_note(*result([0.004, 0.002, 0.001], [0.01, 0.001])).endswith(
+        "the steps between are in the table.")
+    assert _step_note(*result([0.004])) == ""

@@ -111,12 +111,14 @@ def candidate_boxes(anchor: tuple[float, float], size: tuple[float, float], px_p
             sx = max(-1.0, min(1.0, ux * math.sqrt(2.0)))
             sy = max(-1.0, min(1.0, uy * math.sqrt(2.0)))
             cx, cy = anchor[0] + r * ux + sx * w / 2, anchor[1] + r * uy + sy * h / 2
-            out.append((r_pt, abs(turn), np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])))
+            box = np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
+            out.append((r_pt, abs(turn), box))
     return out
 
 
 def choose_boxes(anchors, sizes, bounds, *, px_per_pt: float = 1.0, preferred_deg=None,
-                 markers=None, line_samples=None, blocked=None) -> list[tuple[np.ndarray, float, bool]]:
+                 markers=None, line_samples=None,
+                 blocked=None) -> list[tuple[np.ndarray, float, bool]]:
     """Greedy choice of one box per label, in display coordinates (the placer's core).
 
     Parameters

@@ -93,8 +93,8 @@ def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool,
                shared=frozenset()) -> tuple[dict[str, int], list[LabelRequest], list[LabelRequest]]:
     """Draw the lines of one panel.
 
-    Returns the failure counts by status, the method labels (one per line, at its most
-    accurate setting) and, with ``label_steps``, the step labels of the fixed-step lines (at
+    Returns the failure counts by status, the method labels (one per line, at its
+    smallest rtol or step) and, with ``label_steps``, the step labels of the fixed-step lines (at
     their largest and smallest step), for :func:`place_labels` once the layout is final.
     """
     floor = max(result.noise_floor(measure), ERROR_FLOOR)
@@ -154,7 +154,7 @@ def _step_note(result, lines) -> str:
         return ""
     between = (f"the step divides by {ratios.pop():g} from point to point" if len(ratios) == 1
                else "the steps between are in the table")
-    return ("Labels: each line's method at its most accurate point (smallest rtol or step); "
+    return ("Labels: each line's method at its smallest rtol or step; "
             "fixed-step lines: step h [s] at the largest and the smallest step, " + between + ".")
 
 
@@ -188,7 +188,7 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
     """Wall time (y, log) against relative error (x, log): one panel per error measure.
 
     Both engines on the same axes: colour = method family (:data:`FAMILIES`, Okabe-Ito), marker
-    = engine, each line labelled with its method at its most accurate point, fixed-step lines
+    = engine, each line labelled with its method at its smallest rtol or step, fixed-step lines
     with their step [s] at their first and last point (the chart says so);
     :func:`comparison.output.plots.labels.place_labels` keeps the labels apart.  A black star
     marks each engine's default settings; failed points sit on the right edge at the time
