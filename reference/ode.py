@@ -42,12 +42,11 @@ class Equations:
         incidence = np.zeros((len(i), n))
         incidence[np.arange(len(i)), i] = 1.0
         incidence[np.arange(len(i)), j] = -1.0
-        # Member k pushes +F e on i and -F e on j: nodal force = incidence^T (F e); its
-        # end-to-end vector r_j - r_i is -incidence @ r.  Matrix products keep the array form
-        # (time stacks, statics) to a few numpy calls.
+        # Member k pushes +F e on i and -F e on j: nodal force = incidence^T (F e).  A matrix
+        # product keeps the array form (time stacks, statics) to a few numpy calls.
         setattr_ = object.__setattr__
         setattr_(self, "incidence", incidence)
-        setattr_(self, "difference_t", -incidence.T)
+        setattr_(self, "ends", (i, j))
         setattr_(self, "inv_mass", np.tile(1.0 / s.mass, 2))
         setattr_(self, "reference", np.stack([s.nominal_x, s.nominal_z + s.z_shift]))
         setattr_(self, "viscous", np.tile(s.structural_damping, 2))
@@ -148,9 +147,14 @@ def member_kinematics(eq: Equations, q, v):
     """
     n = eq.system.n
     shape = q.shape[:-1] + (2, n)
-    # (..., 2, m): end-to-end vectors r_j - r_i and relative velocities of every member.
-    d = (q.reshape(shape) + eq.reference) @ eq.difference_t
-    dv = v.reshape(shape) @ eq.difference_t
+    i, j = eq.ends
+    # (..., 2, m): end-to-end vectors r_j - r_i and relative velocities of every member, by
+    # gathering the two ends (on long histories a quarter faster than a product with the
+    # incidence matrix, and the same numbers).
+    position = q.reshape(shape) + eq.reference
+    velocity = v.reshape(shape)
+    d = position[..., j] - position[..., i]
+    dv = velocity[..., j] - velocity[..., i]
     dx, dz = d[..., 0, :], d[..., 1, :]
     length = np.sqrt(dx * dx + dz * dz)
     ex, ez = dx / length, dz / length

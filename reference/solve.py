@@ -1,12 +1,14 @@
 """Solving the reference ODE with scipy's integrators.
 
-The stepping loop is scipy's own ``OdeSolver.step`` (as in ``solve_ivp``), run
-here so that a wall-clock limit, a blow-up check and solver statistics sit in
-one place.  Output is sampled from each step's dense interpolant on a fine
-grid during the impact and a coarser one after (:mod:`reference.sampling`).
-The largest member force is then located on the dense output itself (a bounded
-scalar maximisation between the samples around the sampled peak) and inserted
-as an extra sample, so no peak is lost between output samples.
+LSODA, the default, runs through ``scipy.integrate.odeint`` (:mod:`reference.odeint_run`):
+ODEPACK's loop in Fortran, 3-4x faster than driving it from Python.  The other methods
+(RK45, DOP853, Radau, BDF) are stepped here with scipy's own ``OdeSolver.step`` (as in
+``solve_ivp``).  Either way a wall-clock limit, a blow-up check and solver statistics sit in
+one place, and output is sampled on a fine grid during the impact and a coarser one after
+(:mod:`reference.sampling`): from each step's dense interpolant, or by ODEPACK's own.
+The largest member force is then located between samples (a bounded scalar maximisation
+on the dense output, or on a cubic Hermite of the samples for odeint) and inserted as an
+extra sample, so no peak is lost between output samples.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import time
 import warnings
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, OdeSolution
+from scipy.integrate import BDF, DOP853, RK45, OdeSolution, Radau
 from scipy.optimize import minimize_scalar
 
 from reference import fixed_step
@@ -23,6 +25,7 @@ from reference.lumping import LumpedSystem
 from reference.ode import Equations, jacobian, member_forces, rhs
 from reference.common import check_choice, check_positive, runaway_reason
 from reference.result import MethodError, MethodInfo, Setting, Status, Trajectory, solver_stats
+from reference.odeint_run import HermiteDense, integrate_lsoda
 from reference.sampling import sample_times
 
 METHODS: dict[str, MethodInfo] = {
@@ -36,7 +39,12 @@ METHODS: dict[str, MethodInfo] = {
 """Reference integrators: scipy's by their scipy names, then the fixed-step ones of
 :mod:`reference.fixed_step` (these take ``step`` instead of tolerances)."""
 
-_SCIPY_SOLVERS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+_SCIPY_SOLVERS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF}
+"""The methods driven step by step through scipy's ``OdeSolver`` interface."""
+
+ODEINT_METHOD = "LSODA"
+"""Run through ``scipy.integrate.odeint`` (:mod:`reference.odeint_run`): the same ODEPACK
+LSODA as scipy's ``LSODA`` class, with its loop in Fortran, 3-4x faster here."""
 
 JACOBIANS = ("analytic", "fd")
 """Jacobians of the implicit methods: the analytic one, or scipy's finite differences."""
@@ -111,15 +119,59 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
     rtol = check_positive("rtol", rtol, error=MethodError)
     atol = check_positive("atol", atol, error=MethodError)
     eq = Equations(system)
-    options = {}
-    if info.implicit and jac == "analytic":
-        options["jac"] = lambda t, y: jacobian(t, y, eq)
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        return rhs(t, y, eq)
+
+    jac_fn = (lambda t, y: jacobian(t, y, eq)) if info.implicit and jac == "analytic" else None
     y0 = np.concatenate([system.q0, system.v0])
     grid = sample_times(t_end)
+    n2 = system.n_dof
+    if method == ODEINT_METHOD:
+        run = integrate_lsoda(f, jac_fn, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
+                              timeout=timeout)
+        times, y, status, message = run.times, run.states, run.status, run.message
+        dense = HermiteDense(times, y, f)
+        # ODEPACK counts no rejections, LU decompositions or Newton iterations for odeint.
+        stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, jacobians=run.jacobians)
+        wall = run.wall_time_s
+    else:
+        times, y, dense, status, message, stats, wall = _step_loop(
+            method, f, jac_fn, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
+            timeout=timeout, n_dof=n2)
+    if status.ok:
+        reason = runaway_reason(y[:, :n2])
+        if reason:
+            status, message = Status.DIVERGED, reason
+    forces = None
+    if status.ok:
+        times, y, forces = insert_force_peak(times, y, dense, n2,
+                                             lambda q, v: member_forces(eq, q, v))
+    coords, vels = y[:, :n2], y[:, n2:]
+    if forces is None:
+        forces = member_forces(eq, coords, vels)
+    settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if info.implicit else None,
+                "max_step": None if np.isinf(max_step) else max_step}
+    return Trajectory(
+        engine="reference", method=method, settings=settings, times=times, coordinates=coords,
+        velocities=vels, member_forces=forces, status=status, message=message, stats=stats, wall_time_s=wall,
+    )
 
+
+def _step_loop(method: str, f, jac_fn, y0: np.ndarray, grid: np.ndarray, *, rtol: float,
+               atol: float, max_step: float, timeout: float | None, n_dof: int):
+    """Drive one of scipy's ``OdeSolver`` classes step by step over ``grid``.
+
+    Returns
+    -------
+    tuple
+        (times [s], states, dense output, status, message, solver statistics, wall time [s]).
+    """
+    options = {} if jac_fn is None else {"jac": jac_fn}
+    t_end = float(grid[-1])
     start = time.perf_counter()
-    solver = _SCIPY_SOLVERS[method](lambda t, y: rhs(t, y, eq), 0.0, y0, t_end, rtol=rtol, atol=atol,
-                         max_step=max_step, **options)
+    solver = _SCIPY_SOLVERS[method](f, 0.0, y0, t_end, rtol=rtol, atol=atol,
+                                    max_step=max_step, **options)
     ts, interpolants, chunks = [0.0], [], [y0[None, :]]
     next_sample = 1  # grid[0] = 0 is y0 itself
     status, message = Status.SUCCESS, "reached t_end"
@@ -133,7 +185,7 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
         # A runaway state is stopped at once: left alone, a stiff blow-up can grind for minutes.
         # (A non-finite velocity makes the coordinates non-finite one step later.)
         blown = (f"non-finite state at t = {solver.t:.6g} s" if not np.all(np.isfinite(solver.y))
-                 else runaway_reason(solver.y[:system.n_dof], solver.t))
+                 else runaway_reason(solver.y[:n_dof], solver.t))
         if blown:
             status, message = Status.DIVERGED, blown
             break
@@ -148,58 +200,52 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
             status, message = Status.TIMEOUT, f"wall-clock limit {timeout:g} s reached at t = {solver.t:.6g} s"
             break
     wall = time.perf_counter() - start
-
     y = np.concatenate(chunks)
-    times = grid[: len(y)]
-    n2 = system.n_dof
-    if status.ok:
-        reason = runaway_reason(y[:, :n2])
-        if reason:
-            status, message = Status.DIVERGED, reason
-    if status.ok:
-        times, y = insert_force_peak(times, y, OdeSolution(ts, interpolants), system.n_dof,
-                                     lambda q, v: member_forces(eq, q, v))
-    coords, vels = y[:, :n2], y[:, n2:]
     # scipy counts neither rejected steps nor Newton iterations: None (unknown), not 0.
     stats = solver_stats(steps=steps, rhs_calls=solver.nfev, jacobians=solver.njev,
                          lu_decompositions=solver.nlu)
-    settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if info.implicit else None,
-                "max_step": None if np.isinf(max_step) else max_step}
-    return Trajectory(
-        engine="reference", method=method, settings=settings, times=times, coordinates=coords,
-        velocities=vels, member_forces=member_forces(eq, coords, vels), status=status,
-        message=message, stats=stats, wall_time_s=wall,
-    )
+    return (grid[: len(y)], y, OdeSolution(ts, interpolants) if interpolants else None, status,
+            message, stats, wall)
 
 
-def insert_force_peak(times: np.ndarray, y: np.ndarray, dense: OdeSolution, n_dof: int,
-                      forces_of) -> tuple[np.ndarray, np.ndarray]:
+def insert_force_peak(times: np.ndarray, y: np.ndarray, dense, n_dof: int,
+                      forces_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Add the true maximum of |member force| between samples as one more sample.
 
     Parameters
     ----------
     times, y : numpy.ndarray
         Samples [s] and first-order states (q, v), shape (n_t,) and (n_t, 2 n_dof).
-    dense : scipy.integrate.OdeSolution
-        The run's dense output.
+    dense : callable
+        The run's dense output, ``dense(t) -> state`` (a ``scipy.integrate.OdeSolution``, or
+        :class:`reference.odeint_run.HermiteDense`).
     n_dof : int
         Number of coordinates q.
     forces_of : callable
         ``forces_of(q, v) -> member forces`` [N] of the formulation (lumped or span), for one
         state or a time-major stack.
+
+    Returns
+    -------
+    times, y, forces : numpy.ndarray
+        The samples with the peak inserted (if it lies between samples), and the member forces
+        at all of them [N] (computed once here: over a long history they cost more than the
+        refinement).
     """
     def force_at(t: float) -> np.ndarray:
         state = dense(t)
         return forces_of(state[:n_dof], state[n_dof:])
 
-    forces = np.abs(forces_of(y[:, :n_dof], y[:, n_dof:]))
+    signed = forces_of(y[:, :n_dof], y[:, n_dof:])
+    forces = np.abs(signed)
     k, member = np.unravel_index(np.argmax(forces), forces.shape)
     lo, hi = times[max(k - 1, 0)], times[min(k + 1, len(times) - 1)]
     if hi <= lo:
-        return times, y
+        return times, y, signed
     best = minimize_scalar(lambda t: -abs(force_at(t)[member]), bounds=(lo, hi),
                            method="bounded", options={"xatol": 1e-9})
     if -best.fun <= forces[k, member] or best.x in times:
-        return times, y
+        return times, y, signed
     at = np.searchsorted(times, best.x)
-    return np.insert(times, at, best.x), np.insert(y, at, dense(best.x), axis=0)
+    return (np.insert(times, at, best.x), np.insert(y, at, dense(best.x), axis=0),
+            np.insert(signed, at, force_at(best.x), axis=0))

@@ -148,10 +148,13 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
         reason = runaway_reason(y[:, :dof])
         if reason:
             status, message = Status.DIVERGED, reason
+    forces = None
     if status.ok and len(ts) > 1:
-        times, y = insert_force_peak(times, y, OdeSolution(ts, interpolants), system.n_dof,
-                                     lambda q, v: member_forces(eq, q, v))
+        times, y, forces = insert_force_peak(times, y, OdeSolution(ts, interpolants),
+                                             system.n_dof, lambda q, v: member_forces(eq, q, v))
     coords, vels = y[:, :dof], y[:, dof:]
+    if forces is None:
+        forces = member_forces(eq, coords, vels)
     stats = {"steps": steps, "rhs_calls": int(solver.nfev), "jacobians": int(solver.njev),
              "lu_decompositions": int(solver.nlu)}
     settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if implicit else None,
@@ -161,7 +164,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     extras = {"max_link_tension_N": max_tension, "support_reactions_N": reactions}
     return Trajectory(
         engine="reference", method=method, settings=settings, times=times, coordinates=coords,
-        velocities=vels, member_forces=member_forces(eq, coords, vels), status=status,
+        velocities=vels, member_forces=forces, status=status,
         message=message, stats=stats, wall_time_s=wall, extras=extras,
     )
 

@@ -6,7 +6,7 @@ import pytest
 from comparison.engines import MethodSpec, run
 from comparison.metrics import rotation_deg
 from reference.lumping import lump
-from reference.ode import Equations, jacobian, mechanical_energy, rhs
+from reference.ode import Equations, jacobian, mechanical_energy, member_forces, rhs
 from reference.result import MethodError, Status
 from reference.scene import preset
 from reference.solve import solve
@@ -109,6 +109,23 @@ def test_force_peak_is_refined_between_samples():
     # the peak sample is off the regular grid: it was located on the dense output
     assert not np.isclose(tr.times[k] / 5e-5, round(tr.times[k] / 5e-5), atol=1e-6)
     assert forces[k] >= forces[k - 1] and forces[k] >= forces[k + 1]
+
+
+def test_default_lsoda_through_odeint_matches_scipys_lsoda_stepper():
+    # The engine runs LSODA through odeint (reference/odeint_run.py); scipy's LSODA class driven
+    # by solve_ivp is the same ODEPACK code stepped from Python: an independent route.
+    from scipy.integrate import solve_ivp
+
+    s = lumped("quad", 40)
+    eq = Equations(s)
+    tr = solve(s, t_end=3.0)
+    ivp = solve_ivp(rhs, (0.0, 3.0), np.concatenate([s.q0, s.v0]), method="LSODA", args=(eq,),
+                    jac=jacobian, rtol=1e-10, atol=1e-12, dense_output=True)
+    expected = ivp.sol(tr.times)[: s.n_dof].T
+    assert tr.status is Status.SUCCESS and tr.stats["steps"] > 0
+    assert np.max(np.abs(tr.coordinates - expected)) < 1e-5 * np.max(np.abs(expected))
+    peak = np.abs(member_forces(eq, expected, ivp.sol(tr.times)[s.n_dof:].T)).max()
+    assert abs(np.abs(tr.member_forces).max() / peak - 1) < 1e-5
 
 
 def test_every_method_runs_and_reports_statistics():
