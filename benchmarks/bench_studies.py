@@ -1,8 +1,9 @@
-"""Wall and CPU time of the three evidence-page studies, each with a fresh store (run by hand).
+"""Wall and CPU time of the evidence-page studies, each with a fresh store (run by hand).
 
     python benchmarks/bench_studies.py [--workers 2] [--tree DIR ...] [--only NAME ...]
 
 Runs ``reproduce``, ``work-precision --bundle quad --ice-mm 40`` and ``stability --bundle quad``
+(the default; ``--only readings`` and ``--only adequacy`` time the page's two longer studies)
 as separate processes (``python -m comparison``) in a new temporary directory each, so
 nothing comes from a store, and prints for each: wall time, the CPU time of the command and
 its worker processes (user + system of the reaped children), and the load average before and
@@ -25,7 +26,11 @@ STUDIES = {
     "reproduce": ["reproduce"],
     "work-precision": ["work-precision", "--bundle", "quad", "--ice-mm", "40"],
     "stability": ["stability", "--bundle", "quad"],
+    "readings": ["readings"],
+    "adequacy": ["adequacy"],
 }
+DEFAULT_STUDIES = ("reproduce", "work-precision", "stability")
+"""The three the issue's "evidence page in minutes" goal is about."""
 
 
 def _load() -> str:
@@ -58,7 +63,7 @@ def main() -> None:
                         help="time only these studies (repeat)")
     args = parser.parse_args()
     trees = args.tree or [Path(__file__).resolve().parents[1]]
-    names = args.only or list(STUDIES)
+    names = args.only or list(DEFAULT_STUDIES)
     print(f"{'tree':40s} {'study':15s} {'wall [s]':>9s} {'CPU [s]':>9s}  load start -> end")
     for tree in trees:
         total = 0.0
