@@ -30,6 +30,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from comparison.metrics import rotation_deg
+from reference.hermite import cubic_hermite
 from reference.lumping import LumpedSystem
 from reference.ode import Equations, member_forces, rhs
 
@@ -76,16 +77,10 @@ class _Interpolant:
     """Cubic Hermite interpolant of (q, v) on one interval [t0, t1]."""
 
     def __init__(self, t0, t1, y0, y1, f0, f1):
-        self.t0, self.h = t0, t1 - t0
-        self.y0, self.y1, self.f0, self.f1 = y0, y1, f0, f1
+        self.ends = (t0, t1, y0, y1, f0, f1)
 
     def __call__(self, t):
-        s = ((np.atleast_1d(t) - self.t0) / self.h)[:, None]
-        h00 = (1 + 2 * s) * (1 - s) ** 2
-        h10 = s * (1 - s) ** 2
-        h01 = s**2 * (3 - 2 * s)
-        h11 = s**2 * (s - 1)
-        return h00 * self.y0 + h10 * self.h * self.f0 + h01 * self.y1 + h11 * self.h * self.f1
+        return cubic_hermite(np.atleast_1d(t)[:, None], *self.ends)
 
 
 def _candidate_intervals(values: np.ndarray) -> list[int]:

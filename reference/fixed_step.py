@@ -36,9 +36,10 @@ from typing import Callable
 
 import numpy as np
 
+from reference.common import RUNAWAY_DISPLACEMENT_M, check_choice, check_positive, runaway_reason
+from reference.hermite import cubic_hermite
 from reference.lumping import LumpedSystem
 from reference.ode import Equations, member_forces, rhs
-from reference.common import RUNAWAY_DISPLACEMENT_M, check_choice, check_positive, runaway_reason
 from reference.result import MethodError, Status, Trajectory, solver_stats
 from reference.sampling import sample_times
 
@@ -219,13 +220,8 @@ def _hermite(steps: list[tuple], ts: np.ndarray, dim: int) -> np.ndarray:
         return np.empty((0, dim))
     t0, y0, f0, t1, y1, f1, count = (np.asarray(column) for column in zip(*steps))
     rows = np.repeat(np.arange(len(steps)), count)
-    h = (t1 - t0)[rows][:, None]
-    s = (ts - t0[rows])[:, None] / h
-    h00 = (1 + 2 * s) * (1 - s) ** 2
-    h10 = s * (1 - s) ** 2
-    h01 = s**2 * (3 - 2 * s)
-    h11 = s**2 * (s - 1)
-    return h00 * y0[rows] + h10 * h * f0[rows] + h01 * y1[rows] + h11 * h * f1[rows]
+    return cubic_hermite(np.asarray(ts)[:, None], t0[rows][:, None], t1[rows][:, None],
+                         y0[rows], y1[rows], f0[rows], f1[rows])
 
 
 def solve(system: LumpedSystem, method: str = "RK4", *, step: float | None = None,

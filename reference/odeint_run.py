@@ -31,6 +31,7 @@ import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
 from reference.common import RUNAWAY_DISPLACEMENT_M, runaway_reason
+from reference.hermite import cubic_hermite
 from reference.result import Status
 from reference.sampling import IMPACT_WINDOW_S
 
@@ -222,7 +223,4 @@ class HermiteDense:
         k = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
         t0, t1 = self.times[k], self.times[k + 1]
         y0, y1 = self.states[k], self.states[k + 1]
-        h = t1 - t0
-        s = (t - t0) / h
-        return ((1 + 2 * s) * (1 - s) ** 2 * y0 + s * (1 - s) ** 2 * h * self.f(t0, y0)
-                + s**2 * (3 - 2 * s) * y1 + s**2 * (s - 1) * h * self.f(t1, y1))
+        return cubic_hermite(t, t0, t1, y0, y1, self.f(t0, y0), self.f(t1, y1))
