@@ -41,7 +41,6 @@ CHUNK_S = 10.0
 GUARD_EVERY = 32
 """Right-hand-side calls between two checks of the clock and of the state's size."""
 
-_SUCCESS = "Integration successful."
 
 
 class _Stop(Exception):
@@ -142,9 +141,7 @@ def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.
     for first, last in chunk_bounds(grid):
         ts = grid[first:last + 1]
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ODEintWarning)  # reported as a status instead
-                out, info = odeint(guarded, y, ts, **options)
+            out, info, failed = _odeint(guarded, y, ts, options)
         except _Stop as stop:
             status, message = stop.status, stop.reason
             if stop.status is Status.DIVERGED:
@@ -152,9 +149,7 @@ def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.
                 # first sample past the limit (if one is) names where it blew up.
                 before = ts[ts < stop.t]
                 if len(before) > 1:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore", ODEintWarning)
-                        out, _ = odeint(f, y, before, **options)
+                    out, _, _ = _odeint(f, y, before, options)
                     good = _finite_prefix(out, half, runaway)
                     chunks.append(out[1:good])
                     reached += good - 1
@@ -165,7 +160,7 @@ def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.
         rhs_calls += int(info["nfe"][-1])
         jacobians += int(info["nje"][-1])
         # A failure leaves the rows past it unset: keep those whose time ODEPACK reached.
-        done = len(ts) if info["message"] == _SUCCESS else 1 + _leading(info["tcur"] >= ts[1:])
+        done = 1 + _leading(info["tcur"] >= ts[1:]) if failed else len(ts)
         good = _finite_prefix(out[:done], half, runaway)
         chunks.append(out[1:good])
         reached += good - 1
@@ -181,6 +176,21 @@ def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.
         y = out[-1]
     return OdeintRun(grid[:reached + 1], np.concatenate(chunks), status, message, steps,
                      rhs_calls, jacobians, time.perf_counter() - start)
+
+
+def _odeint(f: Callable, y: np.ndarray, ts: np.ndarray, options: dict):
+    """One ``odeint`` call: (states, info, failed); ODEPACK's failure warning becomes ``failed``
+    (the caller reports it as a status)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ODEintWarning)
+        out, info = odeint(f, y, ts, **options)
+    failed = False
+    for w in caught:
+        if issubclass(w.category, ODEintWarning):
+            failed = True
+        else:  # anything else (the right-hand side's own) is passed on as it was
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return out, info, failed
 
 
 def _blow_up(state: np.ndarray, t: float, half: int, runaway: float) -> str:
