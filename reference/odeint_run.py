@@ -2,9 +2,10 @@
 
 ``odeint`` runs ODEPACK's LSODA with its own loop in Fortran and samples the output grid
 with ODEPACK's interpolant, so Python runs only the right-hand side and Jacobian.  On the
-default run (quad 40 mm, 60 s, rtol 1e-7) that took 0.04 s against 0.15 s for scipy's
-``LSODA.step`` driven from Python, at the same accuracy (``benchmarks/bench_lsoda.py``).
-What the Python loop gave for free is kept here:
+default run (quad 40 mm, 60 s, rtol 1e-7) one bare call took 0.037 s, this module's run
+with everything below 0.070 s, scipy's ``LSODA`` class stepped by ``solve_ivp`` 0.093 s,
+at the same accuracy (``benchmarks/bench_lsoda.py``, one run, medians of 15).  What a
+Python step loop gives for free is kept here:
 
 * **wall-clock limit and runaway stop.**  Every :data:`GUARD_EVERY`-th right-hand side checks
   the clock and the size of the state it is asked about; either stops the run by an exception

@@ -1,7 +1,7 @@
 """Solving the reference ODE with scipy's integrators.
 
 LSODA, the default, runs through ``scipy.integrate.odeint`` (:mod:`reference.odeint_run`):
-ODEPACK's loop in Fortran, 3-4x faster than driving it from Python.  The other methods
+ODEPACK's loop in Fortran, about twice as fast as driving it from Python was.  The other methods
 (RK45, DOP853, Radau, BDF) are stepped here with scipy's own ``OdeSolver.step`` (as in
 ``solve_ivp``).  Either way a wall-clock limit, a blow-up check and solver statistics sit in
 one place, and output is sampled on a fine grid during the impact and a coarser one after
@@ -44,7 +44,9 @@ _SCIPY_SOLVERS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF}
 
 ODEINT_METHOD = "LSODA"
 """Run through ``scipy.integrate.odeint`` (:mod:`reference.odeint_run`): the same ODEPACK
-LSODA as scipy's ``LSODA`` class, with its loop in Fortran, 3-4x faster here."""
+LSODA as scipy's ``LSODA`` class, with its loop in Fortran: the default run (quad 40 mm, 60 s)
+took 0.063-0.078 s against 0.135-0.175 s for the former Python step loop over that class, and
+0.093 s through ``solve_ivp`` (``benchmarks/bench_lsoda.py``)."""
 
 JACOBIANS = ("analytic", "fd")
 """Jacobians of the implicit methods: the analytic one, or scipy's finite differences."""
