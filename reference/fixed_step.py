@@ -212,9 +212,10 @@ def _hermite(steps: list[tuple], ts: np.ndarray, dim: int) -> np.ndarray:
     """Cubic Hermite interpolant of each step at its samples, all steps at once.
 
     ``steps`` holds (t0, y0, f0, t1, y1, f1, count) per step with ``count`` of the sample times
-    ``ts`` in (t0, t1], in order; ``dim`` is the state size.  Hand-written and batched on purpose: built per step,
-    ``scipy.interpolate.CubicHermiteSpline`` costs 102 us and a per-step numpy Hermite 15 us,
-    more than the right-hand side itself (measured); batched it is well under 1 us a sample.
+    ``ts`` in (t0, t1], in order; ``dim`` is the state size.  Batched on purpose: built per
+    step, ``scipy.interpolate.CubicHermiteSpline`` costs 102 us and a per-step numpy Hermite
+    15 us, more than the right-hand side itself; batched, 4 us a sample (33,900 samples,
+    mostly gathering the stored arrays; measured).
     """
     if not steps:
         return np.empty((0, dim))
