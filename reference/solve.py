@@ -156,7 +156,8 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
                 "max_step": None if np.isinf(max_step) else max_step}
     return Trajectory(
         engine="reference", method=method, settings=settings, times=times, coordinates=coords,
-        velocities=vels, member_forces=forces, status=status, message=message, stats=stats, wall_time_s=wall,
+        velocities=vels, member_forces=forces, status=status, message=message, stats=stats,
+        wall_time_s=wall,
     )
 
 
