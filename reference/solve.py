@@ -138,20 +138,13 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
         stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, jacobians=run.jacobians)
         wall = run.wall_time_s
     else:
-        times, y, dense, status, message, stats, wall = _step_loop(
-            method, f, jac_fn, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
-            timeout=timeout, n_dof=n2)
-    if status.ok:
-        reason = runaway_reason(y[:, :n2])
-        if reason:
-            status, message = Status.DIVERGED, reason
-    forces = None
-    if status.ok:
-        times, y, forces = insert_force_peak(times, y, dense, n2,
-                                             lambda q, v: member_forces(eq, q, v))
+        times, y, dense, status, message, stats, wall = step_loop(
+            _SCIPY_SOLVERS[method], method, f, y0, grid, rtol=rtol, atol=atol,
+            max_step=max_step, timeout=timeout, n_dof=n2,
+            options={} if jac_fn is None else {"jac": jac_fn})
+    times, y, forces, status, message = finish_history(
+        times, y, dense, n2, lambda q, v: member_forces(eq, q, v), status, message)
     coords, vels = y[:, :n2], y[:, n2:]
-    if forces is None:
-        forces = member_forces(eq, coords, vels)
     settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if info.implicit else None,
                 "max_step": None if np.isinf(max_step) else max_step}
     return Trajectory(
@@ -161,20 +154,44 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
     )
 
 
-def _step_loop(method: str, f, jac_fn, y0: np.ndarray, grid: np.ndarray, *, rtol: float,
-               atol: float, max_step: float, timeout: float | None, n_dof: int):
+def step_loop(solver_class: type, label: str, f, y0: np.ndarray, grid: np.ndarray, *,
+              rtol: float, atol: float, max_step: float, timeout: float | None, n_dof: int,
+              options: dict):
     """Drive one of scipy's ``OdeSolver`` classes step by step over ``grid``.
+
+    The loop of every formulation's stepped runs (lumped here, span in
+    :mod:`reference.span_solve`): the wall-clock limit, the runaway stop at once (left alone,
+    a stiff blow-up can grind for minutes) and the sampling from each step's dense output.
+
+    Parameters
+    ----------
+    solver_class : type
+        A ``scipy.integrate.OdeSolver`` subclass.
+    label : str
+        Method name for the messages.
+    f : callable
+        ``f(t, y) -> dy/dt``.
+    y0 : numpy.ndarray
+        State at ``grid[0] = 0`` (q, v).
+    grid : numpy.ndarray
+        Output times [s], ending at t_end.
+    rtol, atol, max_step, timeout : float
+        Tolerances, largest step [s], wall-clock limit [s] (None: none).
+    n_dof : int
+        Number of coordinates q (the runaway check reads them).
+    options : dict
+        Further keyword arguments of the solver (``jac``, ``jac_sparsity``).
 
     Returns
     -------
     tuple
-        (times [s], states, dense output, status, message, solver statistics, wall time [s]).
+        (times [s], states, dense output or None, status, message, solver statistics,
+        wall time [s]).
     """
-    options = {} if jac_fn is None else {"jac": jac_fn}
     t_end = float(grid[-1])
     start = time.perf_counter()
-    solver = _SCIPY_SOLVERS[method](f, 0.0, y0, t_end, rtol=rtol, atol=atol,
-                                    max_step=max_step, **options)
+    solver = solver_class(f, 0.0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
+                          **options)
     ts, interpolants, chunks = [0.0], [], [y0[None, :]]
     next_sample = 1  # grid[0] = 0 is y0 itself
     status, message = Status.SUCCESS, "reached t_end"
@@ -182,11 +199,10 @@ def _step_loop(method: str, f, jac_fn, y0: np.ndarray, grid: np.ndarray, *, rtol
     while solver.status == "running":
         outcome = solver.step()
         if solver.status == "failed":
-            status, message = Status.SOLVER_STOPPED, f"{method} stopped at t = {solver.t:.6g} s: {outcome}"
+            status, message = Status.SOLVER_STOPPED, f"{label} stopped at t = {solver.t:.6g} s: {outcome}"
             break
         steps += 1
-        # A runaway state is stopped at once: left alone, a stiff blow-up can grind for minutes.
-        # (A non-finite velocity makes the coordinates non-finite one step later.)
+        # A non-finite velocity makes the coordinates non-finite one step later.
         blown = (f"non-finite state at t = {solver.t:.6g} s" if not np.all(np.isfinite(solver.y))
                  else runaway_reason(solver.y[:n_dof], solver.t))
         if blown:
@@ -209,6 +225,27 @@ def _step_loop(method: str, f, jac_fn, y0: np.ndarray, grid: np.ndarray, *, rtol
                          lu_decompositions=solver.nlu)
     return (grid[: len(y)], y, OdeSolution(ts, interpolants) if interpolants else None, status,
             message, stats, wall)
+
+
+def finish_history(times: np.ndarray, y: np.ndarray, dense, n_dof: int, forces_of,
+                   status: Status, message: str):
+    """The end of every reference run: the runaway rule over the whole history, then (if the
+    run succeeded) the refined force peak; the member forces at all samples [N].
+
+    Returns
+    -------
+    tuple
+        (times [s], states, member forces [N], status, message).
+    """
+    if status.ok:
+        reason = runaway_reason(y[:, :n_dof])
+        if reason:
+            status, message = Status.DIVERGED, reason
+    if status.ok and dense is not None:
+        times, y, forces = insert_force_peak(times, y, dense, n_dof, forces_of)
+    else:
+        forces = forces_of(y[:, :n_dof], y[:, n_dof:])
+    return times, y, forces, status, message
 
 
 def insert_force_peak(times: np.ndarray, y: np.ndarray, dense, n_dof: int,

@@ -1,10 +1,10 @@
 """Solving the reference span ODE with scipy's integrators, and its static solve (docs/model.md §13).
 
-The stepping loop is scipy's ``OdeSolver.step``, run here (as in :mod:`reference.solve`) so
-that a wall-clock limit, a blow-up check and solver statistics sit in one place.  Output is
+The stepping loop is the lumped formulation's (:func:`reference.solve.step_loop`: scipy's
+``OdeSolver.step`` with a wall-clock limit, a blow-up check and solver statistics).  Output is
 sampled from each step's dense interpolant on the grid of :func:`reference.sampling.sample_times`
 (fine over the impact window, coarse after); the largest member force is then located on the
-dense output and inserted as one more sample.
+dense output and inserted as one more sample (:func:`reference.solve.finish_history`).
 
 The implicit methods get the sparse analytic Jacobian (``jac="analytic"``) or scipy's finite
 differences restricted to its sparsity pattern (``jac="fd"``); LSODA takes only a dense
@@ -13,17 +13,14 @@ Jacobian, so it gets the analytic one densified (or its own finite differences).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy import sparse
-from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, OdeSolution
+from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.sparse.linalg import spsolve
 
-from reference.common import runaway_reason
-from reference.result import MethodError, Status, Trajectory
+from reference.result import MethodError, Trajectory
 from reference.sampling import sample_times
-from reference.solve import insert_force_peak
+from reference.solve import finish_history, step_loop
 from reference.span_ode import (SpanEquations, energy, force_jacobians, jacobian,
                                 jacobian_sparsity, link_histories, member_forces, nodal_forces,
                                 rhs)
@@ -110,53 +107,12 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     y0 = np.zeros(2 * dof)  # at rest in the iced statics; the shedding is in the weights
     grid = sample_times(t_end)
 
-    start = time.perf_counter()
-    solver = solver_class(lambda t, y: rhs(t, y, eq), 0.0, y0, t_end, rtol=rtol, atol=atol,
-                          max_step=max_step, **options)
-    ts, interpolants, chunks = [0.0], [], [y0[None, :]]
-    next_sample = 1
-    status, message = Status.SUCCESS, "reached t_end"
-    steps = 0
-    while solver.status == "running":
-        outcome = solver.step()
-        if solver.status == "failed":
-            status, message = Status.SOLVER_STOPPED, f"{method} stopped at t = {solver.t:.6g} s: {outcome}"
-            break
-        steps += 1
-        # The one runaway rule (reference.common), as in reference.solve; a non-finite velocity
-        # makes the coordinates non-finite one step later.
-        blown = (f"non-finite state at t = {solver.t:.6g} s" if not np.all(np.isfinite(solver.y))
-                 else runaway_reason(solver.y[:dof], solver.t))
-        if blown:
-            status, message = Status.DIVERGED, blown
-            break
-        dense = solver.dense_output()
-        ts.append(solver.t)
-        interpolants.append(dense)
-        stop = np.searchsorted(grid, solver.t, side="right")
-        if stop > next_sample:
-            chunks.append(dense(grid[next_sample:stop]).T)
-            next_sample = stop
-        if timeout is not None and time.perf_counter() - start > timeout:
-            status, message = Status.TIMEOUT, f"wall-clock limit {timeout:g} s reached at t = {solver.t:.6g} s"
-            break
-    wall = time.perf_counter() - start
-
-    y = np.concatenate(chunks)
-    times = grid[: len(y)]
-    if status.ok:
-        reason = runaway_reason(y[:, :dof])
-        if reason:
-            status, message = Status.DIVERGED, reason
-    forces = None
-    if status.ok and len(ts) > 1:
-        times, y, forces = insert_force_peak(times, y, OdeSolution(ts, interpolants),
-                                             system.n_dof, lambda q, v: member_forces(eq, q, v))
+    times, y, dense, status, message, stats, wall = step_loop(
+        solver_class, method, lambda t, y: rhs(t, y, eq), y0, grid, rtol=rtol, atol=atol,
+        max_step=max_step, timeout=timeout, n_dof=dof, options=options)
+    times, y, forces, status, message = finish_history(
+        times, y, dense, dof, lambda q, v: member_forces(eq, q, v), status, message)
     coords, vels = y[:, :dof], y[:, dof:]
-    if forces is None:
-        forces = member_forces(eq, coords, vels)
-    stats = {"steps": steps, "rhs_calls": int(solver.nfev), "jacobians": int(solver.njev),
-             "lu_decompositions": int(solver.nlu)}
     settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if implicit else None,
                 "max_step": None if np.isinf(max_step) else max_step,
                 "segments": system.segments}
