@@ -40,7 +40,7 @@ from reference.common import RUNAWAY_DISPLACEMENT_M, check_choice, check_positiv
 from reference.hermite import cubic_hermite
 from reference.lumping import LumpedSystem
 from reference.ode import Equations, member_forces, rhs
-from reference.result import MethodError, Status, Trajectory, solver_stats
+from reference.result import IntegratorRun, MethodError, Status, Trajectory, solver_stats
 from reference.sampling import sample_times
 
 Rhs = Callable[[float, np.ndarray], np.ndarray]
@@ -94,36 +94,9 @@ DEFAULT_STEP = 1e-4
 """Step [s] when none is given: well inside every method's limit on the paper's scenes."""
 
 
-@dataclass(frozen=True)
-class FixedStepRun:
-    """Raw result of :func:`integrate`.
-
-    Attributes
-    ----------
-    times : numpy.ndarray, shape (n_t,)
-        Sample times actually reached [s].
-    states : numpy.ndarray, shape (n_t, d)
-        States at those times.
-    status : Status
-    message : str
-    steps : int
-        Completed steps.
-    rhs_calls : int
-    wall_time_s : float
-    """
-
-    times: np.ndarray
-    states: np.ndarray
-    status: Status
-    message: str
-    steps: int
-    rhs_calls: int
-    wall_time_s: float
-
-
 def integrate(f: Rhs, y0: np.ndarray, t_end: float, step: float, method: str, *,
               sample_at: np.ndarray | None = None, runaway: float = RUNAWAY_DISPLACEMENT_M,
-              timeout: float | None = None) -> FixedStepRun:
+              timeout: float | None = None) -> IntegratorRun:
     """Integrate ``y' = f(t, y)`` with a fixed step; the generic core (also used on test systems).
 
     Parameters
@@ -148,7 +121,7 @@ def integrate(f: Rhs, y0: np.ndarray, t_end: float, step: float, method: str, *,
 
     Returns
     -------
-    FixedStepRun
+    IntegratorRun
     """
     scheme = FIXED_STEP_METHODS[method].step
     y = np.asarray(y0, dtype=float)
@@ -204,8 +177,8 @@ def integrate(f: Rhs, y0: np.ndarray, t_end: float, step: float, method: str, *,
         times = grid[:next_sample]
         states = np.concatenate([np.asarray(y0, dtype=float)[None, :],
                                  _hermite(sampled, times[1:], len(y0))])
-    return FixedStepRun(times, states, status, message, steps, rhs_calls,
-                        time.perf_counter() - start)
+    return IntegratorRun(times, states, status, message, steps, rhs_calls,
+                         time.perf_counter() - start)
 
 
 def _hermite(steps: list[tuple], ts: np.ndarray, dim: int) -> np.ndarray:

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -33,7 +32,7 @@ from scipy.integrate import ODEintWarning, odeint
 
 from reference.common import RUNAWAY_DISPLACEMENT_M, runaway_reason
 from reference.hermite import cubic_hermite
-from reference.result import Status
+from reference.result import IntegratorRun, Status
 from reference.sampling import IMPACT_WINDOW_S
 
 CHUNK_S = 10.0
@@ -52,34 +51,6 @@ class _Stop(Exception):
         self.status, self.t, self.reason = status, t, reason
 
 
-@dataclass(frozen=True)
-class OdeintRun:
-    """Samples and outcome of :func:`integrate_lsoda`.
-
-    Attributes
-    ----------
-    times : numpy.ndarray, shape (n_t,)
-        The grid times reached [s].
-    states : numpy.ndarray, shape (n_t, d)
-        States there.
-    status : Status
-    message : str
-    steps, rhs_calls, jacobians : int
-        Summed over the chunks (ODEPACK's counts).
-    wall_time_s : float
-        Wall time of the integration [s].
-    """
-
-    times: np.ndarray
-    states: np.ndarray
-    status: Status
-    message: str
-    steps: int
-    rhs_calls: int
-    jacobians: int
-    wall_time_s: float
-
-
 def chunk_bounds(grid: np.ndarray) -> list[tuple[int, int]]:
     """(first, last) grid indices of each chunk; consecutive chunks share their end sample."""
     edges = [IMPACT_WINDOW_S, *np.arange(IMPACT_WINDOW_S + CHUNK_S, grid[-1], CHUNK_S)]
@@ -91,7 +62,7 @@ def chunk_bounds(grid: np.ndarray) -> list[tuple[int, int]]:
 def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.ndarray, *,
                     rtol: float, atol: float, max_step: float = math.inf,
                     timeout: float | None = None,
-                    runaway: float = RUNAWAY_DISPLACEMENT_M) -> OdeintRun:
+                    runaway: float = RUNAWAY_DISPLACEMENT_M) -> IntegratorRun:
     """Integrate ``y' = f(t, y)`` with LSODA over ``grid``, stopping as the engine's loop does.
 
     Parameters
@@ -115,7 +86,8 @@ def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.
 
     Returns
     -------
-    OdeintRun
+    IntegratorRun
+        Steps, right-hand-side calls and Jacobians summed over the chunks (ODEPACK's counts).
     """
     half = len(y0) // 2
     start = time.perf_counter()
@@ -175,8 +147,8 @@ def integrate_lsoda(f: Callable, jac: Callable | None, y0: np.ndarray, grid: np.
                                    f"{info['message']}")
             break
         y = out[-1]
-    return OdeintRun(grid[:reached + 1], np.concatenate(chunks), status, message, steps,
-                     rhs_calls, jacobians, time.perf_counter() - start)
+    return IntegratorRun(grid[:reached + 1], np.concatenate(chunks), status, message, steps,
+                         rhs_calls, time.perf_counter() - start, jacobians)
 
 
 def _odeint(f: Callable, y: np.ndarray, ts: np.ndarray, options: dict):

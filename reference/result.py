@@ -89,6 +89,39 @@ STATS_KEYS = ("steps", "rejected_steps", "rhs_calls", "jacobians", "lu_decomposi
 """Solver statistics every engine reports under these names, None where it does not know."""
 
 
+@dataclass(frozen=True)
+class IntegratorRun:
+    """Raw result of one of the reference engine's own integration loops, before it becomes a
+    :class:`Trajectory` (:func:`reference.fixed_step.integrate`,
+    :func:`reference.odeint_run.integrate_lsoda`).
+
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (n_t,)
+        Sample times actually reached [s].
+    states : numpy.ndarray, shape (n_t, d)
+        States at those times.
+    status : Status
+    message : str
+    steps : int
+        Completed steps.
+    rhs_calls : int
+    wall_time_s : float
+        Wall time of the integration [s].
+    jacobians : int
+        Jacobian evaluations (0 for the explicit fixed-step methods).
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    status: Status
+    message: str
+    steps: int
+    rhs_calls: int
+    wall_time_s: float
+    jacobians: int = 0
+
+
 def solver_stats(**known: int) -> dict[str, int | None]:
     """:data:`STATS_KEYS` filled with the given counts, None for the others."""
     unknown = set(known) - set(STATS_KEYS)
