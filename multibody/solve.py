@@ -167,8 +167,13 @@ def blow_up_guard(model):
     return post_step
 
 
-def _run(model: Model, ss, phases, timeout: float | None, guard: bool):
-    """Run the phases; return (status or None, message, stats, wall time)."""
+def run_phases(model, ss, phases, timeout: float | None, guard: bool):
+    """Run the phases of a built model; return (status or None, message, stats, wall time [s]).
+
+    The one phase loop of both formulations' Exudyn runs (lumped here, span in
+    :mod:`multibody.span_solve`): ``model`` is any built model with ``mbs`` and ``n_ode2``;
+    ``phases`` are (start [s], end [s], step [s]); ``guard`` installs :func:`blow_up_guard`.
+    """
     mbs, ti = model.mbs, ss.timeIntegration
     stats = dict.fromkeys(_COUNTED, 0)
     status, message = None, ""
@@ -361,8 +366,8 @@ def solve(system: LumpedSystem | None, method: str = DEFAULT_METHOD,
     ss = _settings(method, kind, rtol_v, atol_v, options)
     if solution_file is not None:
         _solution_file_settings(ss, solution_file, solution_period)
-    status, message, stats, wall = _run(model, ss, _phases(kind, t_end, h, fine_phase_end), timeout,
-                                        guard=kind == "adaptive")
+    status, message, stats, wall = run_phases(model, ss, _phases(kind, t_end, h, fine_phase_end),
+                                              timeout, guard=kind == "adaptive")
     times, coords, vels, forces = _histories(model)
     stats = {**solver_stats(**stats), "build_s": build_s}
     stats["samples"] = int(len(times))

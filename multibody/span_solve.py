@@ -25,7 +25,8 @@ linear solver.
 
 Failure is data: a non-finite or runaway state gives :attr:`Status.DIVERGED`, an
 ``exu.SolverError`` gives :attr:`Status.SOLVER_STOPPED` with Exudyn's reason, the wall-clock
-limit gives :attr:`Status.TIMEOUT`; the histories up to the stop are returned.
+limit gives :attr:`Status.TIMEOUT`; the histories up to the stop are returned.  The phases run
+in the lumped formulation's loop (:func:`multibody.solve.run_phases`).
 """
 
 from __future__ import annotations
@@ -37,14 +38,13 @@ from typing import Any, Mapping
 
 import numpy as np
 import exudyn as exu
-from exudyn.solver import SolverSuccess
 
 from reference.common import runaway_reason
 from reference.result import MethodError, Status, Trajectory
 from reference.sampling import IMPACT_WINDOW_S
 
 from multibody.methods import METHODS
-from multibody.solve import blow_up_guard
+from multibody.solve import run_phases
 from multibody.span_build import SpanModel, build_span, from_exudyn
 
 FINE_WINDOW_S = IMPACT_WINDOW_S
@@ -135,56 +135,6 @@ def _dynamic_settings(method: str, kind: str, rtol: float, atol: float,
             raise MethodError(f"options[{key!r}] = {value!r}: not a settable "
                               f"timeIntegration setting ({exc})") from None
     return ss
-
-
-def _run(model: SpanModel, ss, phases, timeout: float | None, guard: bool):
-    """Run the phases; return (status or None, message, stats)."""
-    mbs, ti = model.mbs, ss.timeIntegration
-    stats = {"steps": 0, "rejected_steps": 0}
-    status, message = None, ""
-    print_old = exu.config.printToConsole
-    exu.config.printToConsole = False
-    if guard:
-        mbs.SetPostStepUserFunction(blow_up_guard(model))  # multibody.solve's, shared
-    start = time.perf_counter()
-    try:
-        for k, (t0, t1, h) in enumerate(phases):
-            if timeout is not None:
-                left = timeout - (time.perf_counter() - start)
-                if left <= 0.0:
-                    status = Status.TIMEOUT
-                    message = f"wall-clock limit {timeout:g} s reached at t = {t0:g} s"
-                    break
-                exu.special.solver.timeout = left
-            ti.startTime, ti.endTime = t0, t1
-            ti.numberOfSteps = max(1, int(round((t1 - t0) / h)))
-            ss.solution.sensors.append = k > 0
-            try:
-                mbs.SolveDynamic(ss, updateInitialValues=k + 1 < len(phases))
-            except exu.SolverError:
-                solver = mbs.sys["dynamicSolver"]
-                _, reason = SolverSuccess(solver)
-                status = Status.SOLVER_STOPPED
-                message = (f"Exudyn stopped at t = {solver.it.currentTime:.6g} s: "
-                           f"{reason.strip() or 'SolveDynamic terminated'}")
-            solver = mbs.sys["dynamicSolver"]
-            stats["steps"] += int(solver.it.currentStepIndex)
-            stats["rejected_steps"] += int(solver.it.rejectedAutomaticStepSizeSteps)
-            if status is not None:
-                break
-            if solver.output.simulationStoppedByUserFunction:
-                status = Status.DIVERGED
-                message = f"blow-up detected at t = {solver.it.currentTime:.6g} s"
-                break
-            if solver.output.simulationTimeout:
-                status = Status.TIMEOUT
-                message = (f"wall-clock limit {timeout:g} s reached at "
-                           f"t = {solver.it.currentTime:.6g} s")
-                break
-    finally:
-        exu.special.solver.timeout = -1.0   # global: never leak into the next run
-        exu.config.printToConsole = print_old
-    return status, message, stats
 
 
 def _stored(mbs, sensors: np.ndarray) -> list[np.ndarray]:
@@ -293,8 +243,8 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     model = build_span(system, uf=uf)
     built = time.perf_counter()
     ss = _dynamic_settings(method, kind, rtol_v, atol_v, options)
-    status, message, stats = _run(model, ss, _phases(kind, t_end, h), timeout,
-                                  guard=kind == "adaptive")
+    status, message, stats, _ = run_phases(model, ss, _phases(kind, t_end, h), timeout,
+                                           guard=kind == "adaptive")
     integrated = time.perf_counter()
     times, coords, vels, forces, extras = _histories(model)
     stats.update(build_s=built - started, integrate_s=integrated - built,
