@@ -73,7 +73,8 @@ FINE_MAX_STEP = 1e-4
 gives 2e-4 and 5e-4 about 1e-3 of the peak."""
 
 
-def _positive(name: str, value: float | None, default: float) -> float:
+def positive_setting(name: str, value: float | None, default: float) -> float:
+    """``value`` (``default`` if None) as a float, or MethodError unless finite and > 0."""
     return check_positive(name, default if value is None else value, error=MethodError)
 
 
@@ -323,22 +324,22 @@ def solve(system: LumpedSystem | None, method: str = DEFAULT_METHOD,
     """
     kind = METHODS[check_choice("method", method, tuple(METHODS), error=MethodError)].kind
     system, uf = _system_and_mode(system, model, uf)
-    t_end = _positive("t_end", t_end, 60.0)
-    fine_phase_end = _positive("fine_phase_end", fine_phase_end, FINE_PHASE_END)
+    t_end = positive_setting("t_end", t_end, 60.0)
+    fine_phase_end = positive_setting("fine_phase_end", fine_phase_end, FINE_PHASE_END)
     if timeout is not None:
         timeout = check_positive("timeout", timeout, unit="s", error=MethodError)
     options = dict(options or {})
     if kind == "fixed":
         if rtol is not None or atol is not None:
             warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
-        h = _positive("step", step, DEFAULT_STEP)
+        h = positive_setting("step", step, DEFAULT_STEP)
         settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h}
         rtol_v = atol_v = float("nan")
     else:
         if step is not None:
             warnings.warn(f"{method} is adaptive: step is ignored (use rtol/atol)", stacklevel=2)
-        rtol_v = _positive("rtol", rtol, DEFAULT_RTOL)
-        atol_v = _positive("atol", atol, DEFAULT_ATOL)
+        rtol_v = positive_setting("rtol", rtol, DEFAULT_RTOL)
+        atol_v = positive_setting("atol", atol, DEFAULT_ATOL)
         h = MAX_STEP
         settings = {"uf": uf, "t_end": t_end, "rtol": rtol_v, "atol": atol_v,
                     "max_step": MAX_STEP, "fine_phase_end": fine_phase_end,
@@ -351,7 +352,7 @@ def solve(system: LumpedSystem | None, method: str = DEFAULT_METHOD,
     if model is not None:
         settings["model"] = "prebuilt"
     if solution_file is not None:
-        solution_period = _positive("solution_period", solution_period, SOLUTION_PERIOD)
+        solution_period = positive_setting("solution_period", solution_period, SOLUTION_PERIOD)
         settings["solution_file"] = str(solution_file)
         settings["solution_period"] = solution_period
 

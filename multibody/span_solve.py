@@ -31,7 +31,6 @@ in the lumped formulation's loop (:func:`multibody.solve.run_phases`).
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from typing import Any, Mapping
@@ -39,12 +38,12 @@ from typing import Any, Mapping
 import numpy as np
 import exudyn as exu
 
-from reference.common import runaway_reason
+from reference.common import check_positive, runaway_reason
 from reference.result import MethodError, Status, Trajectory
 from reference.sampling import IMPACT_WINDOW_S
 
 from multibody.methods import METHODS
-from multibody.solve import run_phases
+from multibody.solve import positive_setting, run_phases
 from multibody.span_build import SpanModel, build_span, from_exudyn
 
 FINE_WINDOW_S = IMPACT_WINDOW_S
@@ -77,15 +76,6 @@ stiffnesses are ~1e7 N/m at coordinates of ~100 m, so 1e-10 is below round-off).
 
 class StaticSolveError(RuntimeError):
     """Exudyn's static solver did not reach :data:`STATIC_FORCE_TOLERANCE` (with its reason)."""
-
-
-def _positive(name: str, value: float | None, default: float) -> float:
-    if value is None:
-        return default
-    value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise MethodError(f"{name} = {value!r}: must be a finite number > 0")
-    return value
 
 
 def _phases(kind: str, t_end: float, step: float) -> list[tuple[float, float, float]]:
@@ -214,21 +204,21 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
         raise MethodError(f"method = {method!r}: unknown multibody method; valid: "
                           f"{', '.join(METHODS)}")
     kind = METHODS[method].kind
-    t_end = _positive("t_end", t_end, 60.0)
+    t_end = positive_setting("t_end", t_end, 60.0)
     if timeout is not None:
-        timeout = _positive("timeout", timeout, 0.0)
+        timeout = check_positive("timeout", timeout, unit="s", error=MethodError)
     options = dict(options or {})
     if kind == "fixed":
         if rtol is not None or atol is not None:
             warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
-        h = _positive("step", step, DEFAULT_STEP)
+        h = positive_setting("step", step, DEFAULT_STEP)
         rtol_v = atol_v = float("nan")
         settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h}
     else:
         if step is not None:
             warnings.warn(f"{method} is adaptive: step is ignored (use rtol/atol)", stacklevel=2)
-        rtol_v = _positive("rtol", rtol, DEFAULT_RTOL)
-        atol_v = _positive("atol", atol, DEFAULT_ATOL)
+        rtol_v = positive_setting("rtol", rtol, DEFAULT_RTOL)
+        atol_v = positive_setting("atol", atol, DEFAULT_ATOL)
         h = MAX_STEP
         settings = {"uf": uf, "t_end": t_end, "rtol": rtol_v, "atol": atol_v,
                     "max_step": MAX_STEP, "fine_window": FINE_WINDOW_S,
