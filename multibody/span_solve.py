@@ -45,6 +45,7 @@ from reference.sampling import IMPACT_WINDOW_S
 from multibody.methods import METHODS
 from multibody.solve import positive_setting, run_phases
 from multibody.span_build import SpanModel, build_span, from_exudyn
+from multibody.statics import ode2_residual
 
 FINE_WINDOW_S = IMPACT_WINDOW_S
 """End of the fine first phase [s] (docs/model.md §13 numerics: the impact window)."""
@@ -280,14 +281,7 @@ def static_residual(model: SpanModel) -> np.ndarray:
     Exudyn's own ODE2 right-hand side (connector forces + loads), z down; zero at an
     equilibrium (with zero initial velocities).
     """
-    ss = _static_settings()
-    solver = exu.MainSolverStatic()
-    solver.InitializeSolver(model.mbs, ss)
-    try:
-        solver.ComputeODE2RHS(model.mbs)
-        rhs = np.asarray(solver.GetSystemResidual())[:model.n_ode2]
-    finally:
-        solver.FinalizeSolver(model.mbs, ss)
+    rhs = ode2_residual(model, _static_settings())
     slots = (model.ode2_index[..., None] + np.arange(3)).reshape(-1)
     return from_exudyn(rhs[slots].reshape(-1, 3)).reshape(-1)
 

@@ -79,18 +79,23 @@ def _static_settings(weight_scale: float = 1.0) -> exu.SimulationSettings:
     return ss
 
 
-def _residual(model: Model, q: np.ndarray) -> np.ndarray:
-    # Exudyn's own ODE2 right-hand side (connector forces + loads) at (q, v = 0).
-    system = model.system
-    model.set_initial_state(q, np.zeros(system.n_dof))
-    ss = _static_settings()
+def ode2_residual(model, ss: exu.SimulationSettings) -> np.ndarray:
+    """Exudyn's own force residual of the model's ODE2 coordinates at their current state [N],
+    Exudyn's order; ``model`` is any built model with ``mbs`` and ``n_ode2`` (lumped or span)."""
     solver = exu.MainSolverStatic()
     solver.InitializeSolver(model.mbs, ss)
     try:
         solver.ComputeODE2RHS(model.mbs)
-        rhs = np.asarray(solver.GetSystemResidual())[:model.n_ode2]
+        return np.asarray(solver.GetSystemResidual())[:model.n_ode2]
     finally:
         solver.FinalizeSolver(model.mbs, ss)
+
+
+def _residual(model: Model, q: np.ndarray) -> np.ndarray:
+    # Exudyn's own ODE2 right-hand side (connector forces + loads) at (q, v = 0).
+    system = model.system
+    model.set_initial_state(q, np.zeros(system.n_dof))
+    rhs = ode2_residual(model, _static_settings())
     xy = np.array([rhs[i:i + 2] for i in model.ode2_index])
     return from_exudyn(system, xy)
 
