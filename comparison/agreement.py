@@ -95,9 +95,12 @@ class Tolerances:
 
     def metric_tolerance(self, key: str) -> tuple[str, float] | None:
         """``("abs", tol)`` or ``("rel", tol)`` for a judged metric key, None if only reported."""
-        if key in ("max_rotation_deg", "static_rotation_deg"):
+        if key in ("max_rotation_deg", "static_rotation_deg", "max_hinge_rotation_deg"):
             return "abs", self.rotation_deg
-        if key in ("max_spacer_force_N", "static_max_spacer_force_N"):
+        # The clamp force and hinge torque of the spacer-damper frame (docs/model.md §15) are
+        # its spacer loads: judged as the spacer force is.
+        if key in ("max_spacer_force_N", "static_max_spacer_force_N", "max_clamp_force_N",
+                   "max_hinge_torque_Nm"):
             return "rel", self.force_rel
         if key in ("max_vertical_amplitude_m", "max_transverse_amplitude_m"):
             return "rel", self.amplitude_rel

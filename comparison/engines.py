@@ -37,7 +37,8 @@ from reference.result import STATS_KEYS, MethodInfo, Setting, StaticResult, Stat
 from reference.scene import Scene
 
 __all__ = ["STATS_KEYS", "Engine", "EngineError", "Implementation", "MethodSpec", "RunOutcome",
-           "Support", "check_formulation", "check_spec", "engine_of", "from_functions", "parse_method", "register_engine", "run"]
+           "Support", "check_formulation", "check_spec", "engine_of", "from_functions",
+           "from_run_and_static", "parse_method", "register_engine", "run"]
 
 
 class Implementation(Protocol):
@@ -78,6 +79,26 @@ def from_functions(solve: Callable[..., Trajectory],
 
 
 @dataclass(frozen=True)
+class _RunAndStatic:
+    solve: Callable[..., Trajectory]
+    static_after: Callable[[Any, Trajectory], StaticResult]
+
+    def run(self, system: Any, method: str, settings: Mapping[str, Any]) -> Trajectory:
+        return self.solve(system, method, **settings)
+
+    def static(self, system: Any, trajectory: Trajectory, **model: Any) -> StaticResult:
+        return self.static_after(system, trajectory)
+
+
+def from_run_and_static(solve: Callable[..., Trajectory],
+                        static: Callable[[Any, Trajectory], StaticResult]) -> Implementation:
+    """An :class:`Implementation` from ``solve(system, method, **settings)`` and
+    ``static(system, trajectory) -> StaticResult``, for a formulation whose static solve needs
+    more of the run than its reported coordinates (the frame's bodies, docs/model.md §15)."""
+    return _RunAndStatic(solve, static)
+
+
+@dataclass(frozen=True)
 class Support:
     """What an engine offers in one formulation, when it is less than all it declares.
 
@@ -93,6 +114,8 @@ class Support:
     methods: tuple[str, ...]
     default_method: str
     settings: tuple[str, ...]
+    note: str = ""
+    """Why the other methods are not taken, for the error that refuses one."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +155,10 @@ class Engine:
         if formulation in self.support:
             return self.support[formulation].default_method
         return self.default_method
+
+    def note_for(self, formulation: str) -> str:
+        """Why the engine takes only some of its methods in ``formulation`` ("" if it takes all)."""
+        return self.support[formulation].note if formulation in self.support else ""
 
     def settings_for(self, formulation: str) -> tuple[str, ...]:
         """Names of the settings the engine takes in ``formulation``."""
@@ -190,6 +217,29 @@ def _multibody_span() -> Implementation:
                           (span_solve.StaticSolveError,))
 
 
+def _reference_frame() -> Implementation:
+    from reference import frame_solve
+    return from_run_and_static(frame_solve.solve_frame, frame_solve.static_frame)
+
+
+def _multibody_frame() -> Implementation:
+    try:
+        from multibody import frame_solve
+    except ImportError as exc:  # exudyn missing or broken
+        raise EngineError(f"engine 'multibody' needs exudyn, which cannot be imported ({exc}); "
+                          "install it with pip install exudyn") from None
+    return from_run_and_static(frame_solve.solve_frame, frame_solve.static_frame)
+
+
+# The spacer-damper frame (docs/model.md §15): the reference takes every method (its minimal
+# coordinates are an ODE; the implicit ones on finite-difference Jacobians), the multibody
+# engine its implicit ones only, which alone solve the joints' constraints.
+_REFERENCE_FRAME_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout", "max_step")
+_MULTIBODY_FRAME_SETTINGS = ("step", "t_end", "timeout", "uf", "options")
+_JOINTS_NOTE = ("Exudyn's explicit integrators cannot solve the frame's joint constraints "
+                "(docs/model.md §15)")
+
+
 # The span solvers (docs/model.md §13) take what their signatures take: the reference one scipy's
 # five adaptive methods (no fixed step: the axial link modes hold an explicit step below
 # 1e-3 s), Radau by default (L-stable: 826 steps where BDF takes ~9000, reference/span_solve.py);
@@ -204,12 +254,18 @@ def _builtin_engines() -> dict[str, Engine]:
     from reference import solve as ref
     return {
         "reference": Engine("reference", ref.METHODS, ref.DEFAULT_METHOD, ref.SETTINGS,
-                            {"lumped": _reference_lumped, "span": _reference_span},
-                            {"span": _REFERENCE_SPAN}),
+                            {"lumped": _reference_lumped, "span": _reference_span,
+                             "lumped-frame": _reference_frame},
+                            {"span": _REFERENCE_SPAN,
+                             "lumped-frame": Support(tuple(ref.METHODS), ref.DEFAULT_METHOD,
+                                                     _REFERENCE_FRAME_SETTINGS)}),
         "multibody": Engine("multibody", mb.METHODS, mb.DEFAULT_METHOD, mb.SETTINGS,
-                            {"lumped": _multibody_lumped, "span": _multibody_span},
+                            {"lumped": _multibody_lumped, "span": _multibody_span,
+                             "lumped-frame": _multibody_frame},
                             {"span": Support(tuple(mb.METHODS), mb.DEFAULT_METHOD,
-                                             _MULTIBODY_SPAN_SETTINGS)}),
+                                             _MULTIBODY_SPAN_SETTINGS),
+                             "lumped-frame": Support(mb.JOINT_METHODS, mb.JOINT_METHODS[0],
+                                                     _MULTIBODY_FRAME_SETTINGS, _JOINTS_NOTE)}),
     }
 
 
@@ -305,8 +361,13 @@ def check_formulation(spec: MethodSpec, formulation: str) -> None:
     settings (naming the valid ones)."""
     eng = engine_of(spec.engine)
     eng.implementation(formulation)
+    methods = eng.methods_for(formulation)
+    if spec.method not in methods and eng.note_for(formulation):
+        raise EngineError(f"{spec.engine} method in the {formulation} formulation = "
+                          f"{spec.method!r}: must be one of {', '.join(methods)} "
+                          f"({eng.note_for(formulation)})")
     check_choice(f"{spec.engine} method in the {formulation} formulation", spec.method,
-                 eng.methods_for(formulation), error=EngineError)
+                 methods, error=EngineError)
     allowed = eng.settings_for(formulation)
     for name in spec.settings:
         if name not in allowed:

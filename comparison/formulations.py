@@ -8,8 +8,11 @@ formulations it supports with its own code (:mod:`comparison.engines`); the harn
 sweep and commands see only the names and the functions registered here, so a further
 formulation is one :func:`register_formulation` call plus one implementation per engine.
 
-A scene names its formulation through :func:`formulation_of` (the ``model.formulation`` key,
-``"lumped"`` while scenes have no such key).
+A scene names its formulation through the scene keys a formulation *selects*
+(:func:`formulation_of`): by default its name as ``model.formulation``; the spacer-damper frame
+of §15 (``"lumped-frame"``, :mod:`comparison.frame_metrics`) selects
+``model.formulation = "lumped"`` and ``spacer.model = "frame"``.  The most specific match wins,
+so a formulation that refines another (the frame refines the bars) is one registration.
 """
 
 from __future__ import annotations
@@ -18,11 +21,15 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from comparison.errors import EngineError
-from comparison.histories import Histories, lumped_histories
+from comparison.frame_metrics import (BARS_KEYS, FRAME_KEYS, bars_metrics, frame_histories,
+                                      frame_metrics)
+from comparison.histories import Histories, compact_histories, lumped_histories
 from comparison.metrics import METRIC_KEYS, compute_metrics
 from comparison.span_metrics import SPAN_EXTRA_KEYS, compute_span_metrics, span_histories
+from reference.frame_system import IMPACT_PHASE_S, build_frame
 from reference.lumping import lump
 from reference.result import StaticResult, Trajectory
+from reference.sampling import IMPACT_WINDOW_S
 from reference.scene import Scene
 from reference.span_system import build_span
 
@@ -61,6 +68,11 @@ class Formulation:
         For the metrics whose value depends on what they are measured from, that reference in
         words.  Two formulations whose references differ for a key do not compare it
         (:func:`comparable_keys`).
+    selects : mapping of str to str
+        The scene values that select it (default ``{"model.formulation": name}``).
+    fine_window_s : float
+        Until when the store keeps every sample of a run [s] (default the impact window of
+        :mod:`reference.sampling`; the frame's whole impact phase).
     """
 
     name: str
@@ -70,6 +82,13 @@ class Formulation:
     histories: Callable[[Any, Trajectory], Histories] = lumped_histories
     static_section: Callable[[Any, Any], tuple[Any, Any]] = _lumped_section
     measured_from: Mapping[str, str] = field(default_factory=dict)
+    selects: Mapping[str, str] = field(default_factory=dict)
+    fine_window_s: float = IMPACT_WINDOW_S
+
+    @property
+    def scene_values(self) -> dict[str, str]:
+        """The scene keys and values that select this formulation."""
+        return dict(self.selects) or {"model.formulation": self.name}
 
 
 def _lumped_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[str, float]:
@@ -85,12 +104,15 @@ def _span_section(system, q):
     return clamped[:, 0], clamped[:, 2]
 
 
+_LUMPED_MEASURED_FROM = {
+    "max_vertical_amplitude_m": "each mass's own cable equilibrium (before shedding for the "
+                                "iced cables, after it for the shed one)",
+    "max_transverse_amplitude_m": "each mass's own cable equilibrium"}
+
 FORMULATIONS: dict[str, Formulation] = {
     "lumped": Formulation(
-        "lumped", lump, _lumped_metrics, METRIC_KEYS, lumped_histories, _lumped_section,
-        {"max_vertical_amplitude_m": "each mass's own cable equilibrium (before shedding for "
-                                     "the iced cables, after it for the shed one)",
-         "max_transverse_amplitude_m": "each mass's own cable equilibrium"}),
+        "lumped", lump, bars_metrics, BARS_KEYS, lumped_histories, _lumped_section,
+        _LUMPED_MEASURED_FROM),
     "span": Formulation(
         "span", build_span, _span_metrics, METRIC_KEYS + SPAN_EXTRA_KEYS, span_histories,
         _span_section,
@@ -108,9 +130,34 @@ def register_formulation(formulation: Formulation) -> None:
     FORMULATIONS[formulation.name] = formulation
 
 
-def formulation_of(scene: Scene) -> str:
-    """The name of the scene's formulation (``model.formulation``, default ``"lumped"``)."""
-    return scene.to_dict().get("model.formulation", DEFAULT_FORMULATION)
+register_formulation(Formulation(
+    "lumped-frame", build_frame, frame_metrics, FRAME_KEYS, frame_histories, _lumped_section,
+    _LUMPED_MEASURED_FROM, {"model.formulation": "lumped", "spacer.model": "frame"},
+    IMPACT_PHASE_S))
+
+
+def formulation_of(scene: Scene | Mapping[str, Any]) -> str:
+    """The name of the scene's formulation: the registered one whose selecting values the scene
+    has, every other selecting key at its default (so a scene that names no formulation is
+    ``"lumped"``, and a spacer model no formulation of its ``model.formulation`` takes is an
+    EngineError, never a silent fall-back)."""
+    from reference.parameters import BY_KEY  # the keys' defaults
+
+    values = dict(scene) if isinstance(scene, Mapping) else scene.to_dict()
+    values.setdefault("model.formulation", DEFAULT_FORMULATION)
+    selecting = {k for f in FORMULATIONS.values() for k in f.scene_values}
+
+    def selected(f: Formulation) -> bool:
+        wanted = {k: BY_KEY[k].default for k in selecting} | f.scene_values
+        return all(values.get(k) == v for k, v in wanted.items())
+
+    for f in FORMULATIONS.values():
+        if selected(f):
+            return f.name
+    given = ", ".join(f"{k} = {values.get(k)!r}" for k in sorted(selecting))
+    offered = "; ".join(f"{f.name} ({', '.join(f'{k} = {v!r}' for k, v in f.scene_values.items())})"
+                        for f in FORMULATIONS.values())
+    raise EngineError(f"no formulation takes {given}: the registered ones are {offered}")
 
 
 def get_formulation(name: str) -> Formulation:
@@ -136,6 +183,13 @@ def comparable_keys(a: Formulation, b: Formulation) -> tuple[tuple[str, ...], di
                 for k in shared if a.name != b.name
                 and a.measured_from.get(k) != b.measured_from.get(k)}
     return tuple(k for k in shared if k not in excluded), excluded
+
+
+def compact_outcome_histories(outcome) -> Histories:
+    """:func:`outcome_histories` thinned for the store after the formulation's fine window."""
+    formulation = get_formulation(formulation_of(outcome.scene))
+    return compact_histories(formulation.histories(outcome.system, outcome.trajectory),
+                             formulation.fine_window_s)
 
 
 def outcome_histories(outcome) -> Histories:

@@ -30,7 +30,10 @@ def run_sections(outcome) -> dict[str, Any]:
 
     out: dict[str, Any] = {"line": line_label(scene), "code_version": code_version()}
     if scene["model.formulation"] == "lumped":
-        labels = [f"{i + 1}-{j + 1}" for i, j in outcome.system.members]
+        from comparison.formulations import outcome_histories  # the registry imports us
+
+        # The formulation's own force labels: members "1-2" of the bars, "clamp1" of the frame.
+        labels = list(outcome_histories(outcome).member_labels)
         traj = outcome.trajectory
         out["members"] = member_loads(traj.times, traj.member_forces, labels,
                                       outcome.static_forces)

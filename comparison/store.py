@@ -41,9 +41,9 @@ from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 
-from comparison.formulations import outcome_histories
+from comparison.formulations import compact_outcome_histories
 from comparison.files import digest, remove_abandoned_temporaries, write_atomic
-from comparison.histories import Histories, compact_histories
+from comparison.histories import Histories
 
 if TYPE_CHECKING:  # annotations only: the store keeps records, it runs nothing
     from comparison.engines import MethodSpec, RunOutcome
@@ -230,14 +230,14 @@ def record_from_outcome(outcome: RunOutcome, key: str) -> RunRecord:
         static_z=static[2], nominal_x=tuple(_clean(system.nominal_x)),
         nominal_z=tuple(_clean(system.nominal_z)), shed_index=int(system.shed_index),
         versions=package_versions(), code_version=code_version(),
-        histories=compact_histories(outcome_histories(outcome)))
+        histories=compact_outcome_histories(outcome))
 
 
 def _declared_order(scene: dict, metrics: dict) -> dict:
     """The metrics in their formulation's declared order (the JSON sorts its keys), so a record
     read back lists them as the run that made it did."""
-    from comparison.formulations import DEFAULT_FORMULATION, get_formulation  # registry imports us
-    order = get_formulation(scene.get("model.formulation", DEFAULT_FORMULATION)).metric_keys
+    from comparison.formulations import formulation_of, get_formulation  # registry imports us
+    order = get_formulation(formulation_of(scene)).metric_keys
     return {**{k: metrics[k] for k in order if k in metrics}, **metrics}
 
 

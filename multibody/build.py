@@ -10,7 +10,7 @@ members.  In Exudyn that is, in the order an Exudyn model script is written (and
    ``ObjectMassPoint2D`` via ``mbs.CreateMassPoint(create2D=True)``.  Exactly two coordinates
    per mass and no constraints, so the Exudyn system has the same 2n DOF as the ODE.  Gravity
    comes with it as a ``MarkerBodyMass`` + ``LoadMassProportional``.
-3. **one cable spring-damper per subconductor** (:func:`_add_cable_ties`): an
+3. **one cable spring-damper per subconductor** (:func:`add_cable_ties`): an
    ``ObjectConnectorCartesianSpringDamper`` from the ground to the node.  A Cartesian
    connector gives each direction its own law, which is what the cable needs: a linear
    transverse spring c_x x, the nonlinear vertical law P_z(w) (cubic fit or exact table), and
@@ -125,7 +125,7 @@ def build(system: LumpedSystem, *, uf: str = "symbolic", graphics: bool = True) 
 
     ground = mbs.CreateGround()                         # ObjectGround
     nodes, bodies = _add_mass_points(mbs, system, equilibrium, graphics)
-    ties, tie_functions = _add_cable_ties(mbs, system, ground, nodes, equilibrium, ops,
+    ties, tie_functions = add_cable_ties(mbs, system, ground, nodes, equilibrium, ops,
                                           keep_alive)
     members, member_functions = _add_spacer_members(mbs, system, nodes, ops, keep_alive,
                                                     graphics)
@@ -166,7 +166,7 @@ def _add_mass_points(mbs, system: LumpedSystem, equilibrium: np.ndarray, graphic
     return nodes, bodies
 
 
-def _add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium: np.ndarray, ops,
+def add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium: np.ndarray, ops,
                     keep_alive: list):
     # Marker 0 on the ground at the node's reference position, marker 1 on the node: the
     # "displacement" Exudyn hands the user function is then the node's displacement from its
@@ -185,7 +185,7 @@ def _add_cable_ties(mbs, system: LumpedSystem, ground, nodes, equilibrium: np.nd
             stiffness=[law.transverse_stiffness, float(system.small_load_stiffness[i]), 0.0],
             damping=[law.structural_damping, law.structural_damping, 0.0],
             show=False)
-        functions.append(_attach(mbs, tie, cable_user_function(ops, law), ops, keep_alive))
+        functions.append(attach_user_function(mbs, tie, cable_user_function(ops, law), ops, keep_alive))
         ties.append(tie)
     return ties, functions
 
@@ -206,7 +206,7 @@ def _add_spacer_members(mbs, system: LumpedSystem, nodes, ops, keep_alive: list,
             name=f"member{i + 1}-{j + 1}", itemNumbers=[nodes[int(i)], nodes[int(j)]],
             referenceLength=float(rest), stiffness=law.stiffness, damping=law.damping,
             show=graphics, drawSize=line_width, color=exu.graphics.color.darkgrey)
-        functions.append(_attach(mbs, member, spacer_user_function(ops, law), ops, keep_alive))
+        functions.append(attach_user_function(mbs, member, spacer_user_function(ops, law), ops, keep_alive))
         members.append(member)
     return members, functions
 
@@ -229,7 +229,7 @@ def _add_sensors(mbs, system: LumpedSystem, nodes, members):
     return disp, vel, force
 
 
-def _attach(mbs, item, function, ops, keep_alive: list):
+def attach_user_function(mbs, item, function, ops, keep_alive: list):
     # Python mode: hand Exudyn the callback.  Symbolic mode: record the callback once into an
     # expression tree and give the connector that tree; the tree must stay referenced.
     if ops is PLAIN_MATH:

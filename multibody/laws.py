@@ -219,3 +219,43 @@ def spacer_user_function(ops, law: SpacerLaw):
     def spring_force(mbs, t, item_number, delta_l, delta_l_t, stiffness, damping, force):
         return spacer_member_force(ops, law, delta_l, delta_l_t)
     return spring_force
+
+
+# --------------------------------------------------------------------------------------------
+# The spacer-damper frame's hinge (docs/model.md §15).
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HingeLaw:
+    """Constants of the elastomer hinge with its stop (docs/model.md §15), plain Python floats."""
+
+    stiffness: float          # K_theta [N m/rad]
+    block_angle: float        # psi_b [rad]
+    stop_stiffness: float     # K_stop [N m/rad]
+    damping: float            # c_theta [N m s/rad]
+
+
+def hinge_law(system) -> HingeLaw:
+    """Constants of the hinge law of a :class:`reference.frame_system.FrameSystem`."""
+    return HingeLaw(float(system.hinge_stiffness), float(system.block_angle),
+                    float(system.stop_stiffness), float(system.hinge_damping))
+
+
+def hinge_resisting_torque(ops, law: HingeLaw, psi, rate):
+    """The hinge's resisting torque f = -M [N m] at rotation psi [rad] and rate [rad/s].
+
+    docs/model.md §15: the torque on the arm is M = -K_theta psi - K_stop sign(psi)
+    max(|psi| - psi_b, 0) - c_theta psi'.  A coordinate spring-damper returns f = -M, as its
+    built-in law returns k u + d v, and Exudyn applies it against the relative rotation.
+    """
+    past = ops.IfThenElse(ops.abs(psi) > law.block_angle, ops.abs(psi) - law.block_angle,
+                          ops.Real(0.0))
+    return law.stiffness * psi + law.stop_stiffness * ops.sign(psi) * past + law.damping * rate
+
+
+def hinge_user_function(ops, law: HingeLaw):
+    """``springForceUserFunction`` of an ObjectConnectorCoordinateSpringDamper on the relative
+    rotation psi = beta_arm - phi_frame (marker 0 the frame's rotation, marker 1 the arm's)."""
+    def spring_force(mbs, t, item_number, displacement, velocity, stiffness, damping, offset):
+        return hinge_resisting_torque(ops, law, displacement, velocity)
+    return spring_force

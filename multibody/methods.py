@@ -25,6 +25,12 @@ METHODS: dict[str, MethodInfo] = {
 
 DEFAULT_METHOD = "DOPRI5"
 
+JOINT_METHODS = ("GeneralizedAlpha", "TrapezoidalIndex2")
+"""The methods that solve joint constraints (the frame model, docs/model.md §15): Exudyn's
+implicit integrators.  Every explicit one stops at once with "explicit integrator detected
+object ... which contains constraints that cannot be solved" (checked for all eight in 1.13.6;
+tests/test_frame_multibody.py)."""
+
 USER_FUNCTIONS = ("symbolic", "python")
 """User-function modes of :func:`multibody.build.build`; the first is the default."""
 

@@ -40,12 +40,19 @@ SPACER_DAMPING_MODULI = ("secant", "youngs")
 FIT_RANGE_NAMES = ("auto", "delta-f")
 """Named values of ``model.fit_half_range``: max(1 m, 2 Delta f) (default), or Delta f itself."""
 FORMULATIONS = ("lumped", "span")
+SPACER_MODELS = ("bars", "frame")
+"""``spacer.model``: the paper's axial bars (docs/model.md §5) or the rigid frame with hinged
+arms (§15)."""
+# The frame's keys whose default is derived from other keys (docs/model.md §15): None means
+# "derive it", and reference.frame_system works the value out.
+DERIVED_KEYS = ("spacer.frame_mass", "spacer.frame_inertia", "spacer.arm_mass",
+                "spacer.block_angle_deg", "spacer.stop_stiffness")
 SPAN_DAMPINGS = ("lumped-equivalent", "modal")
 # Design checks (comparison/design.py): optional, None = not given.
 DESIGN_KEYS = ("spacer.rated_load", "model.rotation_limit_deg")
 """Keys that judge a run, not drive it; None means "not given" (no utilisation / the bundle's
 own limit)."""
-OPTIONAL_KEYS = BARE_STATE_KEYS + DESIGN_KEYS
+OPTIONAL_KEYS = BARE_STATE_KEYS + DESIGN_KEYS + DERIVED_KEYS
 """Keys whose value may be None."""
 DAMPING_RATIO_MAX = 10.0
 """Upper bound of the damping ratios [-]: ten times critical is far past any dashpot's reading;
@@ -224,6 +231,36 @@ PARAMETERS: tuple[Parameter, ...] = (
        f"must be one of {', '.join(SPAN_DAMPINGS)}", lambda v: v in SPAN_DAMPINGS, str),
     _p("span.axial_damping_ratio", 0.05, "-", "axial link dashpot zeta_ax (docs/model.md §13 [choice])",
        "must be >= 0", _non_negative, plausible=(0.0, DAMPING_RATIO_MAX), slips=("%",)),
+    # The spacer-damper frame (docs/model.md §15): a rigid frame with one hinged arm per
+    # subconductor.  Derived defaults (None) are worked out by reference.frame_system.
+    _p("spacer.model", "bars", "", "the spacer as the paper's axial bars (docs/model.md §5) or as "
+       "a rigid frame with hinged arms (docs/model.md §15)",
+       f"must be one of {', '.join(SPACER_MODELS)}", lambda v: v in SPACER_MODELS, str),
+    _p("spacer.frame_mass", None, "kg", "mass m_f of the central frame (frame model; default "
+       "1/2 of the bars' spacer mass, docs/model.md §15 [choice])",
+       plausible=(0.05, 200.0), slips=("g",)),
+    _p("spacer.frame_inertia", None, "kg m^2", "polar inertia of the frame about its centre "
+       "(frame model; default m_f r_h^2, a ring through the hinges [choice])",
+       plausible=(1e-5, 100.0)),
+    _p("spacer.arm_length", 0.12, "m", "arm length a, hinge to clamp (frame model, "
+       "docs/model.md §15 [choice])", plausible=(0.01, 1.0), slips=("mm", "cm")),
+    _p("spacer.arm_mass", None, "kg", "mass of one arm, at its midpoint (frame model; default "
+       "1/2 of the bars' spacer mass / n [choice])", plausible=(0.005, 50.0), slips=("g",)),
+    _p("spacer.arm_inclination_deg", 0.0, "deg", "turn of each arm from the radial direction "
+       "at rest, about its clamp end, counter-clockwise seen with z up (frame model)",
+       "must be in (-90, 90) deg", lambda v: -90.0 < v < 90.0),
+    _p("spacer.hinge_stiffness", 1000.0, "N m/rad", "elastomer hinge stiffness K_theta "
+       "(frame model; published range 1e2-1e4, docs/model.md §15 [choice])",
+       plausible=(1.0, 1e6)),
+    _p("spacer.block_angle_deg", None, "deg", "hinge rotation psi_b where the arm blocks on its "
+       "stop (frame model; default Delta l_0 / a, 4.77 deg [choice])",
+       plausible=(0.05, 60.0)),
+    _p("spacer.stop_stiffness", None, "N m/rad", "extra hinge stiffness K_stop past the block "
+       "angle (frame model; default c_s a^2, as stiff at the clamp as the bars' linear branch "
+       "[choice])", plausible=(1.0, 1e10)),
+    _p("spacer.hinge_damping", 50.0, "N m s/rad", "hinge damping c_theta (frame model; loss "
+       "factor 0.3 at 1 Hz with the default stiffness [choice])", "must be >= 0",
+       _non_negative, plausible=(0.0, 1e5)),
     # Design checks: they judge a run (utilisation, roll-over), the dynamics do not see them.
     _p("spacer.rated_load", None, "N", "rated axial load of a spacer member; the peak |member "
        "force| over it is the utilisation (default: none given, no utilisation)",

@@ -34,9 +34,10 @@ STORED_COARSE_STEP_S = 0.01
 default 60 s run; the cable modes are 0.1-0.4 Hz)."""
 
 
-def sample_times(t_end: float) -> np.ndarray:
-    """Output grid of a run: fine over the impact window, coarse after, ending at t_end [s]."""
-    fine_end = min(IMPACT_WINDOW_S, t_end)
+def sample_times(t_end: float, fine_until: float = IMPACT_WINDOW_S) -> np.ndarray:
+    """Output grid of a run: fine until ``fine_until`` (default the impact window), coarse
+    after, ending at t_end [s]."""
+    fine_end = min(fine_until, t_end)
     fine = np.arange(0.0, fine_end, FINE_SAMPLE_S)
     coarse = np.arange(fine_end, t_end, COARSE_SAMPLE_S)
     return np.concatenate([fine, coarse, [t_end]])

@@ -22,6 +22,23 @@ import numpy as np
 from reference.lumping import LumpedSystem
 
 
+def cable_load(cable_poly: list, tables, a: int, w: float) -> tuple[float, float]:
+    """Vertical cable load P_z(w) [N] and slope [N/m] of subconductor a, on plain floats.
+
+    ``cable_poly``: per subconductor (a1, a2, a3) lists; ``tables``: per subconductor (knots,
+    cubic coefficients) lists of a tabulated law, or None for the cubic fit (the array form is
+    :func:`reference.ode.cable_vertical_law`).
+    """
+    if tables is None:
+        a1, a2, a3 = cable_poly[a]
+        return w * (a1 + w * (a2 + w * a3)), a1 + w * (2.0 * a2 + 3.0 * a3 * w)
+    knots, coefficients = tables[a]
+    k = min(max(bisect.bisect_left(knots, w) - 1, 0), len(knots) - 2)
+    c0, c1, c2, c3 = coefficients[k]
+    u = w - knots[k]
+    return c0 + u * (c1 + u * (c2 + u * c3)), c1 + u * (2.0 * c2 + 3.0 * u * c3)
+
+
 class ScalarRhs:
     """dy/dt and d(dy/dt)/dy of one lumped system for one state y = (x, z, v_x, v_z).
 
@@ -71,14 +88,7 @@ class ScalarRhs:
 
     def _cable(self, a: int, w: float) -> tuple[float, float]:
         """Vertical cable load P_z(w) [N] and slope [N/m] of subconductor a."""
-        if self.tables is None:
-            a1, a2, a3 = self.cable_poly[a]
-            return w * (a1 + w * (a2 + w * a3)), a1 + w * (2.0 * a2 + 3.0 * a3 * w)
-        knots, coefficients = self.tables[a]
-        k = min(max(bisect.bisect_left(knots, w) - 1, 0), len(knots) - 2)
-        c0, c1, c2, c3 = coefficients[k]
-        u = w - knots[k]
-        return c0 + u * (c1 + u * (c2 + u * c3)), c1 + u * (2.0 * c2 + 3.0 * u * c3)
+        return cable_load(self.cable_poly, self.tables, a, w)
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt = (v [m/s], acceleration [m/s^2]) at state y [m, m/s]; t [s] is unused."""

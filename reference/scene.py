@@ -53,8 +53,8 @@ def _unknown_key_message(key: str, where: str = "key") -> str:
 def _coerce(param: Parameter, value: Any) -> Any:
     """Return ``value`` cleaned to the parameter's type, or raise SceneError."""
     key = param.key
-    if value is None and key in DESIGN_KEYS:
-        return None
+    if value is None and key in OPTIONAL_KEYS and key not in BARE_STATE_KEYS:
+        return None  # a design check not given, or a frame constant to derive
     if param.key == "model.fit_half_range" and isinstance(value, str):
         if value in FIT_RANGE_NAMES:
             return value

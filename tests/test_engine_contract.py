@@ -111,7 +111,18 @@ def test_every_engine_reports_every_stats_key(spec):
 def test_formulation_is_lumped_while_scenes_name_none():
     assert formulation_of(preset("quad")) == "lumped"
     assert formulation_of(preset("quad").with_({"model.formulation": "span"})) == "span"
-    assert list(FORMULATIONS) == ["lumped", "span"]
+    assert formulation_of(preset("quad").with_({"spacer.model": "frame"})) == "lumped-frame"
+    assert list(FORMULATIONS) == ["lumped", "span", "lumped-frame"]
+
+
+def test_a_spacer_model_no_formulation_takes_is_refused_not_run_as_bars():
+    # Until a formulation selects it, span + frame must not fall back to the span's bars.
+    scene = preset("quad").with_({"model.formulation": "span", "spacer.model": "frame"})
+    if "span-frame" in FORMULATIONS:
+        pytest.skip("the span formulation takes the frame")
+    with pytest.raises(EngineError, match="no formulation takes model.formulation = 'span', "
+                                          "spacer.model = 'frame'"):
+        formulation_of(scene)
 
 
 def test_a_formulation_plugs_in_through_its_registry(monkeypatch):

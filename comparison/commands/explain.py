@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from comparison.commands.common import add_scene_arguments, scene_from_args
 from reference.conductors import line_label, tensions_in_rts
+from reference.frame_system import FrameSystem, build_frame
 from reference.lumping import LumpedSystem, lump
 from reference.lumping_summary import cubic_fit_error, damping_ratios
 
@@ -77,7 +80,45 @@ def _percent(fraction: float) -> str:
     return "n/a" if fraction != fraction else f"{100.0 * fraction:.2f} %"
 
 
+def format_frame(f: FrameSystem) -> str:
+    """The spacer-damper frame's constants (docs/model.md §15), derived defaults included."""
+    from reference.frame_ode import reported_coordinates
+    from reference.frame_solve import iced_equilibrium, rest_frequencies_hz
+
+    closed = f.rest_frequencies_hz
+    arm = f.arm_length
+    q = iced_equilibrium(f)
+    iced, _ = reported_coordinates(f, q, np.zeros_like(q), f.iced_cables)
+    start, _ = reported_coordinates(f, q, np.zeros_like(q))
+    return "\n".join([
+        "",
+        "spacer-damper frame (spacer.model = frame, docs/model.md §15)",
+        f"  frame: mass {f.frame_mass:.4g} kg, polar inertia {f.frame_inertia:.4g} kg m^2; "
+        f"arms: length {arm:g} m, mass {f.arm_mass:.4g} kg, inertia {f.arm_inertia:.4g} kg m^2, "
+        f"inclination {f.scene['spacer.arm_inclination_deg']:g} deg; hinge radius r_h "
+        f"{np.mean(np.linalg.norm(f.hinge_offset, axis=1)):.4f} m",
+        f"  subconductor masses without a spacer share [kg]: "
+        + ", ".join(f"{m:.2f}" for m in f.cables.mass),
+        f"  hinge: K_theta {f.hinge_stiffness:.4g} N m/rad (clamp stiffness K_theta/a^2 "
+        f"{f.hinge_stiffness / arm**2:.4g} N/m), block angle psi_b "
+        f"{np.degrees(f.block_angle):.4g} deg (block travel a psi_b {arm * f.block_angle * 1000:.4g} "
+        f"mm), K_stop {f.stop_stiffness:.4g} N m/rad (at the clamp {f.stop_stiffness / arm**2:.4g} "
+        f"N/m), c_theta {f.hinge_damping:.4g} N m s/rad",
+        f"  one arm with its iced subconductor, frame held: {closed['arm_soft']:.4g} Hz on the "
+        f"elastomer, {closed['arm_blocked']:.4g} Hz blocked",
+        "  natural frequencies of the whole frame model at the all-iced rest state [Hz]: "
+        + ", ".join(f"{x:.4g}" for x in rest_frequencies_hz(f)),
+        f"  release: from the all-iced statics with the frame's weight (the iced cables sag "
+        f"{1000 * float(np.mean(iced[f.n:][iced[f.n:] > 0])):.2f} mm under it), the bare "
+        f"subconductor {f.shed_index + 1} starts at z = +{start[f.n + f.shed_index]:.4f} m "
+        "from its own equilibrium",
+    ])
+
+
 def main(args: argparse.Namespace) -> int:
-    """Print the lumped system."""
-    print(format_system(lump(scene_from_args(args))))
+    """Print the lumped system (and the spacer-damper frame's constants, if it is the model)."""
+    scene = scene_from_args(args)
+    print(format_system(lump(scene)))
+    if scene["spacer.model"] == "frame":
+        print(format_frame(build_frame(scene)))
     return 0

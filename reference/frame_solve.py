@@ -1,0 +1,219 @@
+"""Solving the frame model (docs/model.md §15) with the reference engine's integrators.
+
+The minimal-coordinate ODE of :mod:`reference.frame_ode` runs through the same loops as the
+bars model (:mod:`reference.solve`): LSODA through ``odeint``, scipy's RK45, DOP853, Radau and
+BDF stepped one by one, the fixed-step methods of :mod:`reference.fixed_step`, with the same
+sampling, wall-clock limit, runaway stop and force-peak refinement (here on the clamp forces).
+
+Jacobian.  The implicit methods take scipy's (or ODEPACK's) finite-difference Jacobian of the
+right-hand side; no analytic one is written.  The Jacobian only steers Newton's iteration, the
+error control judges the result: the tests hold an implicit run (Radau, finite differences)
+against an explicit one (DOP853, no Jacobian at all) at tight tolerances.
+
+Release (§15): the all-iced static equilibrium (the frame's and the arms' weight carried by
+the hinges and the cables) is solved first (:func:`iced_equilibrium`); at t = 0 the shedding
+cable becomes bare, with every coordinate and velocity unchanged.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.optimize import root
+
+from reference import fixed_step
+from reference.common import check_positive
+from reference.frame_ode import (accelerations, clamp_forces, generalized_forces, hinge_torque,
+                                 reported_coordinates)
+from reference.frame_scalar import FrameRhs
+from reference.frame_system import IMPACT_PHASE_S, CableSet, FrameSystem
+from reference.odeint_run import HermiteDense, integrate_lsoda
+from reference.result import (MethodError, StaticResult, StaticSolveError, Status, Trajectory,
+                              solver_stats)
+from reference.sampling import sample_times
+from reference.solve import (DEFAULT_ATOL, DEFAULT_RTOL, ODEINT_METHOD, _SCIPY_SOLVERS,
+                             check_method, finish_history, step_loop)
+
+STATIC_TOLERANCE = 1e-10
+"""Accepted max |generalised force| of a static solution, relative to the largest cable
+weight m_i g (as the bars model's static solve)."""
+
+
+def _static(system: FrameSystem, cables: CableSet, q_start: np.ndarray) -> np.ndarray:
+    """Root of the generalised forces at rest, Q(q, u = 0) = 0, from ``q_start``."""
+    zero = np.zeros(system.n_minimal)
+
+    def residual(q):
+        return generalized_forces(system, q, zero, cables)
+
+    scale = float(np.max(cables.mass)) * system.gravity
+    # Powell's hybrid method first; from a state still swinging (a short t_end) it can stall,
+    # where Levenberg-Marquardt, as in the bars model's static solve, gets there.
+    for method, options in (("hybr", {"xtol": 1e-14}), ("lm", {"xtol": 1e-14, "ftol": 1e-14})):
+        sol = root(residual, np.asarray(q_start, dtype=float), method=method, options=options)
+        q = sol.x
+        worst = float(np.max(np.abs(residual(q)))) if np.all(np.isfinite(q)) else float("nan")
+        if worst <= STATIC_TOLERANCE * scale:
+            break
+    if not worst <= STATIC_TOLERANCE * scale:
+        raise StaticSolveError(f"frame static solve did not converge: residual {worst:.3g} > "
+                               f"{STATIC_TOLERANCE * scale:.3g} ({sol.message})")
+    return q
+
+
+def iced_equilibrium(system: FrameSystem) -> np.ndarray:
+    """Minimal coordinates of the all-iced bundle at rest with the frame's weight (§15) [m, rad]."""
+    return _static(system, system.iced_cables, np.zeros(system.n_minimal))
+
+
+def _histories(system: FrameSystem, y: np.ndarray) -> dict[str, np.ndarray]:
+    k = system.n_minimal
+    q, u = y[:, :k], y[:, k:]
+    psi = q[:, 3:] - q[:, 2:3]
+    return {"minimal_coordinates": q, "minimal_velocities": u,
+            "hinge_rotation_deg": np.degrees(psi),
+            "hinge_torque_Nm": hinge_torque(system, q, u),
+            "frame_rotation_deg": np.degrees(q[:, 2:3])}
+
+
+def _clamp_magnitudes(system: FrameSystem):
+    def forces_of(q, u):
+        return np.linalg.norm(clamp_forces(system, q, u), axis=-1)
+    return forces_of
+
+
+def solve_frame(system: FrameSystem, method: str = "LSODA", *, rtol: float | None = None,
+                atol: float | None = None, t_end: float = 60.0, max_step: float = np.inf,
+                timeout: float | None = None, step: float | None = None,
+                jac: str = "fd") -> Trajectory:
+    """Integrate the frame model from its release (docs/model.md §15).
+
+    Parameters
+    ----------
+    system : FrameSystem
+    method : str
+        A reference method (:data:`reference.solve.METHODS`).
+    rtol, atol : float, optional
+        Tolerances of an adaptive method (atol in m, rad and their rates); default those of
+        the bars model, :data:`reference.solve.DEFAULT_RTOL` / ``DEFAULT_ATOL``.
+    t_end : float
+        End time [s].
+    max_step : float
+        Largest step of an adaptive method [s].
+    timeout : float, optional
+        Wall-clock limit [s].
+    step : float, optional
+        Step of a fixed-step method [s] (default :data:`reference.fixed_step.DEFAULT_STEP`).
+    jac : {"fd"}
+        The implicit methods' Jacobian: finite differences (the only one of the frame model).
+
+    Returns
+    -------
+    Trajectory
+        ``coordinates``/``velocities``: the subconductors' (x..., z...) as in the bars model;
+        ``member_forces``: the clamp force |F_pin| per subconductor [N]; extras
+        ``minimal_coordinates``/``minimal_velocities`` (n_t, n + 3), ``hinge_rotation_deg``,
+        ``hinge_torque_Nm`` (n_t, n) and ``frame_rotation_deg`` (n_t, 1).
+    """
+    if jac != "fd":
+        raise MethodError(f"jac = {jac!r}: the frame model's implicit methods take 'fd' "
+                          "(finite differences); it has no analytic Jacobian")
+    info = check_method(method)
+    t_end = check_positive("t_end", t_end, unit="s", error=MethodError)
+    cables = system.cables
+    k = system.n_minimal
+    y0 = np.concatenate([iced_equilibrium(system), np.zeros(k)])
+
+    # The plain-float form of reference.frame_ode's equations (40x cheaper per state).
+    f = FrameRhs(system, cables)
+
+    grid = sample_times(t_end, IMPACT_PHASE_S)
+    forces_of = _clamp_magnitudes(system)
+    if info.fixed_step:
+        if rtol is not None or atol is not None:
+            warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
+        h = check_positive("step", fixed_step.DEFAULT_STEP if step is None else step, unit="s",
+                           error=MethodError)
+        run = fixed_step.integrate(f, y0, t_end, h, method, sample_at=grid, timeout=timeout)
+        times, y, status, message = run.times, run.states, run.status, run.message
+        times, y, forces, status, message = finish_history(times, y, None, k, forces_of,
+                                                           status, message)
+        stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, rejected_steps=0,
+                             jacobians=0, lu_decompositions=0, newton_iterations=0)
+        settings = {"step": h, "t_end": t_end}
+        wall = run.wall_time_s
+    else:
+        if step is not None:
+            raise MethodError(f"step = {step!r}: only for the fixed-step methods; {method} is "
+                              "adaptive (use rtol/atol)")
+        rtol = check_positive("rtol", DEFAULT_RTOL if rtol is None else rtol, error=MethodError)
+        atol = check_positive("atol", DEFAULT_ATOL if atol is None else atol, error=MethodError)
+        if method == ODEINT_METHOD:
+            run = integrate_lsoda(f, None, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
+                                  timeout=timeout)
+            times, y, status, message = run.times, run.states, run.status, run.message
+            dense = HermiteDense(times, y, f)
+            stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, jacobians=run.jacobians)
+            wall = run.wall_time_s
+        else:
+            times, y, dense, status, message, stats, wall = step_loop(
+                _SCIPY_SOLVERS[method], method, f, y0, grid, rtol=rtol, atol=atol,
+                max_step=max_step, timeout=timeout, n_dof=k, options={})
+        times, y, forces, status, message = finish_history(times, y, dense, k, forces_of,
+                                                           status, message)
+        settings = {"rtol": rtol, "atol": atol, "t_end": t_end,
+                    "jacobian": "fd" if info.implicit else None,
+                    "max_step": None if np.isinf(max_step) else max_step}
+    coords, vels = reported_coordinates(system, y[:, :k], y[:, k:])
+    return Trajectory(engine="reference", method=method, settings=settings, times=times,
+                      coordinates=coords, velocities=vels, member_forces=forces, status=status,
+                      message=message, stats=stats, wall_time_s=wall,
+                      extras=_histories(system, y))
+
+
+def static_frame(system: FrameSystem, trajectory: Trajectory) -> StaticResult:
+    """The static equilibrium after the run (§8), started from its final state.
+
+    Returns
+    -------
+    StaticResult
+        ``coordinates``: the subconductors' (x..., z...) [m]; ``forces``: the clamp forces
+        |F_pin| there [N]; or the reason the solve failed.
+    """
+    q_end = trajectory.extras["minimal_coordinates"][-1]
+    try:
+        q = _static(system, system.cables, q_end)
+    except StaticSolveError as exc:
+        return StaticResult(None, None, str(exc))
+    zero = np.zeros(system.n_minimal)
+    coords, _ = reported_coordinates(system, q, zero)
+    forces = np.linalg.norm(clamp_forces(system, q, zero), axis=-1)
+    return StaticResult(coords, forces, "converged")
+
+
+__all__ = ["accelerations", "iced_equilibrium", "solve_frame", "static_frame"]
+
+
+def rest_frequencies_hz(system: FrameSystem, *, step: float = 1e-7) -> np.ndarray:
+    """Undamped natural frequencies of the whole frame model at the all-iced rest state [Hz].
+
+    The eigenvalues of M^-1 K with K = -dQ/dq (central differences of the generalised forces
+    at zero velocity, step ``step`` in m and rad) and M the mass matrix there; n + 3 values,
+    ascending.  The hinges sit below their stops at rest, so these are the elastomer's modes
+    beside the cable swings; :attr:`FrameSystem.rest_frequencies_hz` gives the closed-form arm
+    frequencies, soft and blocked.
+    """
+    from reference.frame_ode import mass_matrix  # the kinetic energy's matrix
+
+    cables = system.iced_cables
+    q0 = iced_equilibrium(system)
+    zero = np.zeros(system.n_minimal)
+    k = np.empty((system.n_minimal, system.n_minimal))
+    for j in range(system.n_minimal):
+        dq = np.zeros(system.n_minimal)
+        dq[j] = step
+        k[:, j] = -(generalized_forces(system, q0 + dq, zero, cables)
+                    - generalized_forces(system, q0 - dq, zero, cables)) / (2 * step)
+    omega2 = np.linalg.eigvals(np.linalg.solve(mass_matrix(system, q0, cables), k))
+    return np.sort(np.sqrt(np.abs(omega2.real))) / (2 * np.pi)
