@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from comparison.formulations import outcome_histories
+from comparison.formulations import formulation_of, outcome_histories
 from comparison.agreement import PairAgreement, Tolerances, compare_outcomes
 from comparison.engines import ENGINES, MethodSpec, RunOutcome, check_spec, default_specs, run
 from comparison.errors import EngineError
@@ -368,7 +368,9 @@ def simulate(scene: Scene | str | Path | None = None, *, bundle: str | None = No
     if model is not None and the_scene != model.system.scene:
         raise EngineError("scene: is not the scene the model was built from "
                           "(model.system.scene); leave scene, bundle and changes out")
-    spec = MethodSpec(engine, method or ENGINES[engine].default_method, dict(settings))
+    # The engine's default in the scene's formulation (the frame's joints take implicit ones).
+    default_method = ENGINES[engine].default_for(formulation_of(the_scene))
+    spec = MethodSpec(engine, method or default_method, dict(settings))
     check_spec(spec)
     outcome = run(the_scene, spec, model=model)
     default = spec.label + ("+model" if model is not None else "")

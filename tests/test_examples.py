@@ -21,8 +21,8 @@ T_END_S = "2"
 
 
 def test_the_course_is_complete():
-    # In course order, one lesson each, as issue 14 lists them.
-    assert [p.name[:2] for p in EXAMPLES] == ["01", "02", "03", "04", "05", "06"]
+    # In course order, one lesson each, as issue 14 lists them (07, rigid bodies and joints: issue 19).
+    assert [p.name[:2] for p in EXAMPLES] == ["01", "02", "03", "04", "05", "06", "07"]
     for path in EXAMPLES:
         text = path.read_text(encoding="utf-8")
         assert text.startswith("# %% [markdown]")      # Jupytext percent cells
