@@ -74,10 +74,11 @@ def test_results_csv_appends_the_check_columns(tmp_path, capsys):
     assert code in (0, 1), stdout + err
     with open(out / "results.csv") as f:
         header = next(csv.reader(f))
-    # The existing columns keep their places; the new ones follow them.
-    from comparison.metrics import METRIC_KEYS
+    # The existing columns keep their places; the new ones follow them (the metrics are the
+    # lumped bars model's: §8 and, since docs/model.md §15, max_clamp_force_N).
+    from comparison.frame_metrics import BARS_KEYS
     status = header.index("status")
-    assert header[:status + 1] == ["engine", "method", *METRIC_KEYS, "wall_time_s", "status"]
+    assert header[:status + 1] == ["engine", "method", *BARS_KEYS, "wall_time_s", "status"]
     assert header[status + 1:status + 8] == ["rotation_limit_deg", "rotation_utilisation",
                                              "rolls_over", "spacer_rated_load_N",
                                              "spacer_utilisation", "spacer_check",

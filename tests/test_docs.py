@@ -43,9 +43,9 @@ def test_every_cited_section_has_a_heading():
     assert not missing, f"§ cited but not in docs/model.md: {missing}"
 
 
-def test_model_has_sections_1_to_14_in_order():
+def test_model_has_its_sections_in_order():
     numbers = [int(m[1]) for m in re.finditer(r"^## (\d+)\. ", MODEL.read_text(encoding="utf-8"), re.M)]
-    assert numbers == list(range(1, 15))
+    assert numbers == list(range(1, len(numbers) + 1)) and len(numbers) >= 15
 
 
 def test_every_choice_says_why():

@@ -229,3 +229,22 @@ def test_the_static_state_after_the_run_is_an_equilibrium_of_the_bare_system():
     assert static.coordinates == pytest.approx(run.coordinates[-1], abs=1e-3)
     zero = np.zeros(f.n_minimal)
     assert np.abs(accelerations(f, q, zero)).max() < 1.0   # nearly at rest already
+
+
+def test_the_animation_places_the_hinges_where_the_minimal_coordinates_put_them():
+    # The animation rebuilds each hinge from what both engines report (clamp position, psi,
+    # phi); the reference's minimal coordinates give it directly: C + (x_C, z_C) + R(phi) h_i0.
+    from comparison.output.animation import frames_of
+    from reference.frame_system import rotation
+    f = frame(**{"ice.thickness": 0.06})
+    run = solve_frame(f, "LSODA", t_end=0.1)
+    times = run.times[::20]
+    frames = frames_of(f, run, times)
+    q = run.extras["minimal_coordinates"][::20]
+    hinges = (f.centre + q[:, None, :2]
+              + np.einsum("fab,nb->fna", rotation(q[:, 2]), f.hinge_offset))
+    order = np.argsort(np.arctan2(f.hinge_offset[:, 1], f.hinge_offset[:, 0]))
+    assert frames.outline[:, 0] == pytest.approx(hinges[:, order], abs=1e-9)
+    psi = np.abs(run.extras["hinge_rotation_deg"][::20][:, order])
+    assert np.array_equal(frames.blocked[:, 0], psi > 1.01 * np.degrees(f.block_angle))
+    assert frames.blocked.any()                  # the 60 mm quad strikes its stops by 0.1 s

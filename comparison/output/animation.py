@@ -6,7 +6,10 @@ them with matplotlib's animation writers: a GIF through Pillow, or an MP4 when t
 in ``.mp4`` and ffmpeg is on PATH.  Both formulations use the same drawing:
 
 * lumped (:func:`lumped_frames`): the one cross-section of the lumped model;
-* span (:func:`span_frames`): the cross-section at each spacer station, side by side.
+* span (:func:`span_frames`): the cross-section at each spacer station, side by side;
+* the spacer-damper frame (:func:`frame_frames`, docs/model.md §15): the frame through its
+  hinges in grey, each arm coloured by its clamp force, a blocked hinge (past 1.01 psi_b)
+  marked by a black square.
 
 Each frame shows the subconductors as circles of their iced or bare diameter (true scale,
 numbered 1..n as in docs/model.md, the bare one red), the members as lines coloured by their axial
@@ -66,6 +69,14 @@ class SectionFrames:
         Title of each section.
     title : str
         Figure title.
+    segments : numpy.ndarray or None, shape (n_f, n_sections, k, 2, 2)
+        Force-coloured lines drawn instead of the members (the frame's arms, hinge to clamp).
+    outline : numpy.ndarray or None, shape (n_f, n_sections, h, 2)
+        A closed grey polygon (the frame through its hinges).
+    blocked : numpy.ndarray or None, shape (n_f, n_sections, h), bool
+        Outline corners marked as blocked.
+    force_label : str
+        Colour bar label.
     """
 
     times: np.ndarray
@@ -77,6 +88,10 @@ class SectionFrames:
     shed_index: int
     section_labels: tuple[str, ...]
     title: str = ""
+    segments: np.ndarray | None = None
+    outline: np.ndarray | None = None
+    blocked: np.ndarray | None = None
+    force_label: str = "member force [N] (tension +)"
 
     @property
     def n_frames(self) -> int:
@@ -186,11 +201,49 @@ def span_frames(system, trajectory, times: np.ndarray | None = None) -> SectionF
                          int(system.shed_index), labels, _title(system.scene, trajectory.engine, system.shed_index))
 
 
+def frame_frames(system, trajectory, times: np.ndarray | None = None) -> SectionFrames:
+    """Frames of a spacer-damper frame run (docs/model.md §15): clamps, arms, frame, stops.
+
+    The hinges are placed from what both engines report, the clamp positions and the arm
+    rotations beta_i = psi_i + phi: H_i = r_i - a R(beta_i) e_i0.
+
+    Parameters
+    ----------
+    system : reference.frame_system.FrameSystem
+    trajectory : reference.result.Trajectory
+        A frame run (extras ``hinge_rotation_deg``, ``frame_rotation_deg``).
+    times : numpy.ndarray, optional
+        Frame times [s] (default :func:`frame_times`).
+    """
+    from reference.frame_system import rotation
+
+    base = lumped_frames(system, trajectory, times)
+    t = trajectory.times
+    psi = resample(base.times, t, np.asarray(trajectory.extras["hinge_rotation_deg"]))
+    phi = resample(base.times, t, np.asarray(trajectory.extras["frame_rotation_deg"]))
+    beta = np.radians(psi + phi)                                        # (n_f, n)
+    clamps = base.positions[:, 0]                                       # (n_f, n, 2)
+    arms = np.einsum("fnab,nb->fna", rotation(beta), system.arm_direction)
+    hinges = clamps - system.arm_length * arms
+    segments = np.stack([hinges, clamps], axis=-2)[:, None]             # (n_f, 1, n, 2, 2)
+    blocked = (np.abs(psi) > 1.01 * np.degrees(system.block_angle))[:, None]
+    # The outline runs round the frame (by each hinge's angle about the centre at rest), not in
+    # subconductor order, which would cross the quad's square.
+    around = np.argsort(np.arctan2(system.hinge_offset[:, 1], system.hinge_offset[:, 0]))
+    return SectionFrames(base.times, base.positions, np.empty((0, 2), int), base.forces,
+                         base.rotation_deg, base.diameters, base.shed_index,
+                         ("frame (grey), arms by clamp force; black square: blocked hinge",), base.title, segments,
+                         hinges[:, None][:, :, around], blocked[:, :, around],
+                         "clamp force [N]")
+
+
 def frames_of(system, trajectory, times: np.ndarray | None = None) -> SectionFrames:
-    """:func:`span_frames` for a span system (it has spacer ``stations``), else
-    :func:`lumped_frames`."""
+    """:func:`span_frames` for a span system (it has spacer ``stations``), :func:`frame_frames`
+    for a frame system (it has hinges), else :func:`lumped_frames`."""
     if hasattr(system, "stations"):
         return span_frames(system, trajectory, times)
+    if hasattr(system, "hinge_offset"):
+        return frame_frames(system, trajectory, times)
     return lumped_frames(system, trajectory, times)
 
 
@@ -245,8 +298,10 @@ def write_animation(frames: SectionFrames, path: str | Path, *, fps: int = DEFAU
     rows = -(-n_s // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols + 1.0, 4.4 * rows), squeeze=False)
     fmax = float(np.nanmax(np.abs(frames.forces))) or 1.0
-    norm = matplotlib.colors.Normalize(-fmax, fmax)
-    cmap = matplotlib.colormaps["coolwarm"]
+    if np.nanmin(frames.forces) >= 0.0:       # magnitudes (clamp forces): a sequential scale
+        norm, cmap = matplotlib.colors.Normalize(0.0, fmax), matplotlib.colormaps["Reds"]
+    else:                                     # signed member forces: tension red, compression blue
+        norm, cmap = matplotlib.colors.Normalize(-fmax, fmax), matplotlib.colormaps["coolwarm"]
     # Fixed limits over the whole run, equal aspect and one scale for every section (the
     # rotation reads true); each section centred on its own range (spacers along a span hang
     # at different heights).
@@ -270,6 +325,9 @@ def write_animation(frames: SectionFrames, path: str | Path, *, fps: int = DEFAU
         ax.set_title(frames.section_labels[k], fontsize=9)
         lines = LineCollection([], linewidths=3.0, cmap=cmap, norm=norm, zorder=1)
         ax.add_collection(lines)
+        outline = ax.plot([], [], color="0.45", linewidth=2.0, zorder=1)[0]
+        stops = ax.plot([], [], "s", color="black", markersize=6, zorder=3,
+                        label="blocked hinge")[0]
         circles, labels = [], []
         for i, d in enumerate(frames.diameters):
             colour = "tab:red" if i == frames.shed_index else "tab:blue"
@@ -281,10 +339,11 @@ def write_animation(frames: SectionFrames, path: str | Path, *, fps: int = DEFAU
         info = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9,
                        family="monospace", zorder=4,
                        bbox={"facecolor": "white", "alpha": 0.75, "edgecolor": "none"})
-        artists.append({"lines": lines, "circles": circles, "labels": labels, "info": info})
+        artists.append({"lines": lines, "circles": circles, "labels": labels, "info": info,
+                        "outline": outline, "stops": stops})
     bar = fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap),
                        ax=axes.ravel().tolist(), shrink=0.8)
-    bar.set_label("member force [N] (tension +)")
+    bar.set_label(frames.force_label)
     if frames.title:
         fig.suptitle(frames.title, fontsize=10)
     offset = 0.6 * float(np.max(frames.diameters)) + 0.02
@@ -292,8 +351,14 @@ def write_animation(frames: SectionFrames, path: str | Path, *, fps: int = DEFAU
     def draw(f: int) -> None:
         for k, art in enumerate(artists):
             p = frames.positions[f, k]
-            segments = [p[[i, j]] for i, j in frames.members]
+            segments = (list(frames.segments[f, k]) if frames.segments is not None
+                        else [p[[i, j]] for i, j in frames.members])
             art["lines"].set_segments(segments)
+            if frames.outline is not None:
+                corners = np.vstack([frames.outline[f, k], frames.outline[f, k][:1]])
+                art["outline"].set_data(corners[:, 0], corners[:, 1])
+                hit = frames.outline[f, k][frames.blocked[f, k]]
+                art["stops"].set_data(hit[:, 0], hit[:, 1])
             art["lines"].set_array(frames.forces[f, k])
             for i, (circle, label) in enumerate(zip(art["circles"], art["labels"])):
                 circle.center = (p[i, 0], p[i, 1])
