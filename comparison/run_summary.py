@@ -41,15 +41,35 @@ def run_sections(outcome) -> dict[str, Any]:
         out["members"] = None
         out["members_note"] = (f"per-member loads are written for the lumped formulation only "
                                f"(this run: {scene['model.formulation']})")
+    if hasattr(outcome.system, "hinge_offset"):
+        out["spacer_frame"] = frame_constants(outcome.system)
     out.update(design_checks(scene.to_dict(), outcome.metrics))
     return out
+
+
+def frame_constants(system) -> dict[str, float]:
+    """The spacer-damper frame's constants as the run used them, derived defaults worked out
+    (docs/model.md §15; the scene keeps None for "derive it")."""
+    return {"frame_mass_kg": system.frame_mass, "frame_inertia_kg_m2": system.frame_inertia,
+            "arm_length_m": system.arm_length, "arm_mass_kg": system.arm_mass,
+            "hinge_stiffness_Nm_per_rad": system.hinge_stiffness,
+            "block_angle_deg": math.degrees(system.block_angle),
+            "stop_stiffness_Nm_per_rad": system.stop_stiffness,
+            "hinge_damping_Nms_per_rad": system.hinge_damping}
 
 
 def design_lines(record: Mapping[str, Any]) -> list[str]:
     """The text lines ``simulate`` prints after the metrics: the member table, the checks."""
     lines = [f"  line: {record['line']}"]
     members = record.get("members")
-    if members:
+    if members and all(label.startswith("clamp") for label in members):
+        # The frame's clamp forces are magnitudes (docs/model.md §15): no sign to split.
+        lines.append("  clamp    peak |pin force| [N]  at [s]   static [N]")
+        for label, m in members.items():
+            lines.append(f"  {label:<7} {_num(m['peak_tension_N'], '.6g'):>20}  "
+                         f"{_num(m['time_of_peak_tension_s'], '.4f'):>7}   "
+                         f"{_num(m['static_force_N'], '.6g'):>10}")
+    elif members:
         lines.append("  member   peak tension [N]  at [s]   peak compression [N]  at [s]   "
                      "static [N]")
         for label, m in members.items():
