@@ -40,6 +40,42 @@ STATIC_TOLERANCE = 1e-10
 weight m_i g (as the bars model's static solve)."""
 
 
+def _newton(residual, q: np.ndarray, tolerance: float, *, iterations: int = 80,
+            step: float = 1e-8) -> np.ndarray:
+    """Damped Newton on a central-difference Jacobian, halving the step until |r| falls.
+
+    The hinge law has a kink at the block angle (stiffness K_theta, then K_theta + K_stop); a
+    spacer whose weight the elastomer cannot hold comes to rest on its stops (a soft hinge,
+    K_theta = 100 N m/rad), right past the kink, where scipy's hybrid and Levenberg-Marquardt
+    methods stall (their Broyden and finite-difference models straddle it).  A Newton step on
+    the tangent of the branch the state is on, with backtracking, gets there in a few steps.
+    """
+    r = residual(q)
+    for _ in range(iterations):
+        if np.max(np.abs(r)) <= tolerance:
+            break
+        jac = np.empty((len(q), len(q)))
+        for j in range(len(q)):
+            dq = np.zeros(len(q))
+            dq[j] = step
+            jac[:, j] = (residual(q + dq) - residual(q - dq)) / (2 * step)
+        try:
+            direction = np.linalg.solve(jac, -r)
+        except np.linalg.LinAlgError:
+            break
+        norm, alpha = np.linalg.norm(r), 1.0
+        while alpha > 1e-6:
+            trial = q + alpha * direction
+            r_trial = residual(trial)
+            if np.linalg.norm(r_trial) < (1 - 1e-4 * alpha) * norm:
+                q, r = trial, r_trial
+                break
+            alpha *= 0.5
+        else:
+            break
+    return q
+
+
 def _static(system: FrameSystem, cables: CableSet, q_start: np.ndarray) -> np.ndarray:
     """Root of the generalised forces at rest, Q(q, u = 0) = 0, from ``q_start``."""
     zero = np.zeros(system.n_minimal)
@@ -48,17 +84,23 @@ def _static(system: FrameSystem, cables: CableSet, q_start: np.ndarray) -> np.nd
         return generalized_forces(system, q, zero, cables)
 
     scale = float(np.max(cables.mass)) * system.gravity
-    # Powell's hybrid method first; from a state still swinging (a short t_end) it can stall,
-    # where Levenberg-Marquardt, as in the bars model's static solve, gets there.
+    tolerance = STATIC_TOLERANCE * scale
+    q = _newton(residual, np.asarray(q_start, dtype=float), tolerance)
+    worst = float(np.max(np.abs(residual(q)))) if np.all(np.isfinite(q)) else float("nan")
+    message = "damped Newton"
+    # From a state still swinging (a short t_end) Newton can stop short: Powell's hybrid
+    # method, then Levenberg-Marquardt (the bars model's static solve) from where it stopped.
     for method, options in (("hybr", {"xtol": 1e-14}), ("lm", {"xtol": 1e-14, "ftol": 1e-14})):
-        sol = root(residual, np.asarray(q_start, dtype=float), method=method, options=options)
-        q = sol.x
-        worst = float(np.max(np.abs(residual(q)))) if np.all(np.isfinite(q)) else float("nan")
-        if worst <= STATIC_TOLERANCE * scale:
+        if worst <= tolerance:
             break
-    if not worst <= STATIC_TOLERANCE * scale:
+        sol = root(residual, q, method=method, options=options)
+        if np.all(np.isfinite(sol.x)) and np.max(np.abs(residual(sol.x))) < worst:
+            q = sol.x
+            worst = float(np.max(np.abs(residual(q))))
+        message = sol.message
+    if not worst <= tolerance:
         raise StaticSolveError(f"frame static solve did not converge: residual {worst:.3g} > "
-                               f"{STATIC_TOLERANCE * scale:.3g} ({sol.message})")
+                               f"{tolerance:.3g} ({message})")
     return q
 
 

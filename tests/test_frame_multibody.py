@@ -184,3 +184,10 @@ def test_the_frame_benchmark_runs_at_a_tiny_size(capsys):
     assert bench.main(["--t-end", "0.01", "--repeat", "1"]) == 0
     out = capsys.readouterr().out
     assert "reference  frame/bars" in out and "multibody  frame/bars" in out
+
+
+def test_work_precision_refuses_the_frame_until_it_studies_it(capsys, tmp_path):
+    code, _, err = run_cli(capsys, "work-precision", "--bundle", "quad", "--set",
+                           "spacer.model=frame", "--quick", "--out", str(tmp_path / "wp"))
+    assert code == 2 and "Traceback" not in err
+    assert "the lumped-frame formulation is not studied yet" in err

@@ -62,9 +62,12 @@ def test_the_iced_statics_sag_by_the_spacer_weight():
     assert start[7] == pytest.approx(0.880, abs=5e-4)
 
 
-def test_the_clamp_forces_at_rest_carry_the_spacer_weight():
-    # A free-body balance of frame + arms: at rest the pins carry exactly their weight.
-    f = frame("triple")
+@pytest.mark.parametrize("bundle, hinge", [("triple", 1000.0), ("quad", 100.0),
+                                           ("quad", 1e4)])
+def test_the_clamp_forces_at_rest_carry_the_spacer_weight(bundle, hinge):
+    # A free-body balance of frame + arms: at rest the pins carry exactly their weight.  A soft
+    # hinge (100 N m/rad) turns its arms 1.9 deg under that weight, still short of the stop.
+    f = frame(bundle, **{"spacer.hinge_stiffness": hinge})
     q = iced_equilibrium(f)
     pins = clamp_forces(f, q, np.zeros_like(q), f.iced_cables)   # force ON each subconductor
     total = pins.sum(axis=0)

@@ -18,6 +18,7 @@ from comparison.commands.common import (add_execution_arguments, check_positive_
                                         check_t_end, check_workers, prepare_outputs,
                                         scene_from_args, sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
+from comparison.formulations import DEFAULT_FORMULATION, formulation_of
 from comparison.store import Store
 
 DEFAULT_TIMEOUT_S = 20.0
@@ -68,6 +69,12 @@ def main(args: argparse.Namespace) -> int:
     from comparison.studies.work_precision import run_work_precision
 
     scenes = _scenes(args)
+    for scene in scenes:
+        # Its converged reference and peak refinement are the lumped bars model's ODE.
+        if formulation_of(scene) != DEFAULT_FORMULATION:
+            raise ArgumentError(f"work-precision: the {formulation_of(scene)} formulation is not "
+                                f"studied yet; the study takes the lumped bars model "
+                                "(model.formulation = lumped, spacer.model = bars)")
     check_positive_flags(args, ("t_end", "timeout"))
     if args.timings < 1:
         raise ArgumentError(f"--timings = {args.timings}: must be >= 1")
