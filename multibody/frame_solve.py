@@ -186,6 +186,12 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     ss = _settings(method, "fixed", float("nan"), float("nan"), {})
     newton = ss.timeIntegration.newton
     newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE * float(np.max(system.cables.weight))
+    # Full Newton, not Exudyn's default modified Newton: with one Jacobian for the whole run the
+    # joints' Lagrange multipliers (the clamp forces) come out noisy, 3 N spikes on the twin's
+    # 17 N at 10 mm (5.2 N off the reference, the tube is 0.3 N); with a Jacobian every step
+    # they are off by 0.011 N, and it is no dearer (quad 30 mm, 0.5 s: 1.93 s CPU at 1.0
+    # Newton iterations a step, against 2.23 s at 4.8).
+    newton.useModifiedNewton = False
     _apply_options(ss.timeIntegration, options)
     fine_end = min(impact_end, t_end)
     phases = [(0.0, fine_end, h_fine)] + ([(fine_end, t_end, h)] if t_end > fine_end else [])
