@@ -1,10 +1,15 @@
-"""Shared helpers: lumped systems of the paper's scenes (built once), the in-process CLI, and
-the hypothesis profiles (few examples by default, more under ``CI=true``)."""
+"""Shared helpers: lumped systems of the paper's scenes (built once), the in-process CLI, the
+hypothesis profiles (few examples by default, more under ``CI=true``), and figures unrendered
+unless a test asks for them (:func:`rendered_figures`)."""
 
 import functools
 import os
+import resource
 
+import pytest
 from hypothesis import settings
+
+from comparison.output.plots.style import FIGURES_ENV
 
 from comparison.cli import main
 
@@ -16,6 +21,18 @@ from reference.scene import preset
 settings.register_profile("dev", max_examples=50, deadline=None)
 settings.register_profile("ci", max_examples=200, deadline=None)
 settings.load_profile("ci" if os.environ.get("CI", "").lower() == "true" else "dev")
+
+# Rendering PNGs is most of the cost of the commands' outputs and almost no test reads the
+# pixels: save_figure writes a 1 x 1 stand-in (every file, link and name still checked) unless
+# a test takes the rendered_figures fixture.  Set here, before any test, so that the CLI
+# subprocesses the tests start inherit it; SPACER_XCHECK_FIGURES=1 pytest renders everything.
+os.environ.setdefault(FIGURES_ENV, "0")
+
+
+@pytest.fixture
+def rendered_figures(monkeypatch):
+    """Figures rendered for real in this test (and in the subprocesses it starts)."""
+    monkeypatch.setenv(FIGURES_ENV, "1")
 
 
 @functools.lru_cache(maxsize=None)
@@ -33,3 +50,14 @@ def run_cli(capsys, *argv):
         code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def cpu_limited(seconds: float):
+    """``preexec_fn`` for a subprocess: the kernel stops it after ``seconds`` of CPU time.
+
+    The tests' guard against a child that spins forever: it counts the CPU the child burns, so
+    a loaded machine, which stretches wall time at will, cannot trip it.
+    """
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_CPU, (int(seconds), int(seconds) + 1))
+    return limit

@@ -9,7 +9,7 @@ import pytest
 from comparison.metrics import METRIC_KEYS
 from reference.scene import KEYS
 
-from conftest import run_cli
+from conftest import cpu_limited, run_cli
 
 
 def test_simulate_json_has_every_metric_and_scene_key(capsys):
@@ -60,7 +60,8 @@ def test_scenario_file_and_module_entry_point(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text('bundle = "triple"\n[ice]\nthickness = 0.02\n')
     done = subprocess.run([sys.executable, "-m", "comparison", "simulate", "--scenario", str(f),
-                           "--t-end", "2", "--json"], capture_output=True, text=True, timeout=120)
+                           "--t-end", "2", "--json"], capture_output=True, text=True,
+                          preexec_fn=cpu_limited(120))
     assert done.returncode == 0, done.stderr
     record = json.loads(done.stdout)
     assert record["bundle"] == "triple" and record["ice.thickness"] == 0.02
@@ -70,7 +71,8 @@ def test_missing_exudyn_is_bad_input_not_a_traceback():
     code = ("import sys; sys.modules['exudyn'] = None\n"  # makes 'import exudyn' fail
             "from comparison.cli import main\n"
             "sys.exit(main(['simulate', '--bundle', 'quad', '--engine', 'multibody', '--t-end', '1']))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          preexec_fn=cpu_limited(120))
     assert done.returncode == 2, done.stderr
     assert "needs exudyn" in done.stderr and "Traceback" not in done.stderr
     assert done.stderr.count("\n") == 1

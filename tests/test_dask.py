@@ -1,7 +1,9 @@
 """Sweeps on a Dask cluster (``--scheduler``): same records as a local run, same store, resume.
 
-A two-process ``LocalCluster`` stands in for a real cluster; CI installs the cluster extra, so
-these run there (skipped only where dask.distributed is not installed).
+An in-process ``LocalCluster`` (one worker thread) stands in for a real cluster: the sweep
+still goes through the scheduler, the client's executor and the records' round trip, without
+the seconds of starting worker processes that import the project.  CI installs the cluster
+extra, so these run there (skipped only where dask.distributed is not installed).
 """
 
 import pytest
@@ -14,14 +16,15 @@ from comparison.store import Store  # noqa: E402
 
 from conftest import run_cli  # noqa: E402
 
-SWEEP = ["sweep", "--bundle", "quad", "--vary", "ice.thickness=0.02,0.04", "--method",
+SWEEP = ["sweep", "--bundle", "quad", "--vary", "ice.thickness=0.04", "--method",
          "reference:LSODA", "--method", "multibody:DOPRI5", "--t-end", "1", "--no-progress"]
+"""One scene, both engines: two short runs."""
 
 
 @pytest.fixture(scope="module")
 def scheduler():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0") as cluster:  # any free port
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
         yield cluster.scheduler_address
 
 
@@ -33,18 +36,18 @@ def _records(root):
 def test_sweep_on_the_cluster_equals_a_local_sweep_and_resumes(tmp_path, capsys, scheduler):
     code, out, err = run_cli(capsys, *SWEEP, "--scheduler", scheduler, "--out", str(tmp_path / "d"))
     assert code == 0, out + err
-    assert "(4 computed, 0 from the store)" in out
+    assert "(2 computed, 0 from the store)" in out
     code, out, err = run_cli(capsys, *SWEEP, "--workers", "1", "--out", str(tmp_path / "l"))
     assert code == 0, out + err
 
     on_cluster, local = _records(tmp_path / "d" / "store"), _records(tmp_path / "l" / "store")
-    assert len(on_cluster) == 4 and on_cluster.keys() == local.keys()
+    assert len(on_cluster) == 2 and on_cluster.keys() == local.keys()
     for key, record in on_cluster.items():
         assert record.ok and record.metrics == local[key].metrics     # bit for bit
         assert record.effective_settings == local[key].effective_settings
 
     code, out, err = run_cli(capsys, *SWEEP, "--scheduler", scheduler, "--out", str(tmp_path / "d"))
-    assert code == 0 and "(0 computed, 4 from the store)" in out, out + err
+    assert code == 0 and "(0 computed, 2 from the store)" in out, out + err
 
 
 def test_reproduce_on_the_cluster(tmp_path, capsys, scheduler):

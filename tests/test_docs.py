@@ -9,7 +9,7 @@ from pathlib import Path
 
 from reference.scene import PARAMETERS
 
-from conftest import run_cli
+from conftest import cpu_limited, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "docs" / "model.md"
@@ -90,7 +90,7 @@ def test_citation_cff_has_the_required_fields():
 def test_schematic_regenerates(tmp_path):
     out = tmp_path / "bundles.png"
     subprocess.run([sys.executable, str(ROOT / "docs" / "make_figures.py"), "--out", str(out)],
-                   check=True, capture_output=True, timeout=120)
+                   check=True, capture_output=True, preexec_fn=cpu_limited(120))
     assert out.stat().st_size > 20_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (ROOT / "docs" / "bundles.png").exists() and "bundles.png" in MODEL.read_text(encoding="utf-8")
 

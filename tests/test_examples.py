@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import cpu_limited
+
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "examples").glob("[0-9][0-9]_*.py"))
 T_END_S = "2"
@@ -35,7 +37,7 @@ def test_example_runs_and_passes_its_check(path, tmp_path):
            "MPLBACKEND": "Agg"}
     env.pop("DISPLAY", None)
     done = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, preexec_fn=cpu_limited(300))
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     checks = [line for line in done.stdout.splitlines() if line.startswith("check: ")]
     assert len(checks) == 1 and checks[0].endswith(" OK"), done.stdout

@@ -27,7 +27,7 @@ from comparison.output.tables import write_results_csv
 from comparison.store import Store
 from comparison.sweep import plan, run_sweep
 from reference.scene import PARAMETERS, SceneError, from_toml, preset
-from tests.conftest import run_cli
+from tests.conftest import cpu_limited, run_cli
 
 SHORT = {"t_end": 0.3}
 ROOT = Path(__file__).resolve().parent.parent
@@ -340,20 +340,23 @@ def test_a_scenarios_shedding_index_is_not_silently_replaced_by_bundle(tmp_path,
      "span.segments=1000", "--t-end", "500"],
 ], ids=["huge", "huge-mb", "tiny", "compare", "sweep", "reproduce", "tiny-step", "big-output"])
 def test_resource_bounds_are_exit_2_in_one_line(tmp_path, capsys, counted_runs, argv):
-    start = time.perf_counter()
+    # Refused before any work: no run, and little CPU (this process's, all threads; CPU time,
+    # not wall time, so a loaded machine does not fail it).
+    start = time.process_time()
     code, _, err = run_cli(capsys, *argv, *(["--out", str(tmp_path)]
                                             if argv[0] in ("sweep", "reproduce") else []))
     assert code == 2, err
     _one_line(err)
-    assert time.perf_counter() - start < 5.0
+    assert time.process_time() - start < 5.0
     assert counted_runs == []
 
 
 def test_a_device_file_as_scenario_is_read_with_a_limit():
-    start = time.perf_counter()
+    # Reading /dev/zero without a limit would burn CPU (and memory) until killed.
+    start = time.process_time()
     with pytest.raises(SceneError, match="larger than"):
         from_toml("/dev/zero")
-    assert time.perf_counter() - start < 2.0
+    assert time.process_time() - start < 2.0
 
 
 def test_a_huge_scenario_file_is_refused(tmp_path):
@@ -433,18 +436,38 @@ def test_engines_agree_at_a_tenth_of_a_millimetre_of_ice(capsys):
 
 # ----------------------------------------------------------------------------- tracebacks
 
+# The CLI with dask's Client counted: a line on stderr for each one constructed.
+COUNTED_CLIENTS = r"""
+import sys
+try:
+    import distributed
+except ImportError:   # no cluster extra: the CLI says so before any Client
+    pass
+else:
+    real_init = distributed.Client.__init__
+    def counted_init(self, *args, **kwargs):
+        sys.stderr.write("test: a dask Client was constructed\n")
+        real_init(self, *args, **kwargs)
+    distributed.Client.__init__ = counted_init
+from comparison.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 @pytest.mark.parametrize("address", ["garbage", "tcp://no such host:::"])
 def test_a_malformed_scheduler_is_one_line_and_quick(tmp_path, address):
-    start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "comparison", "sweep", "--bundle", "twin",
+    # Quick = refused before a Client exists: a Client whose constructor fails on a malformed
+    # address is left half-built and its __del__ waited 20 s at exit, then printed a traceback.
+    # Counting Clients checks that without timing anything.
+    proc = subprocess.run([sys.executable, "-c", COUNTED_CLIENTS, "sweep", "--bundle", "twin",
                            "--vary", "ice.thickness=0.01", "--t-end", "0.3", "--out",
                            str(tmp_path), "--scheduler", address], capture_output=True,
-                          text=True, timeout=60, cwd=ROOT,
+                          text=True, preexec_fn=cpu_limited(120), cwd=ROOT,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2
+    assert "a dask Client was constructed" not in proc.stderr
     _one_line(proc.stderr)
     assert "--scheduler" in proc.stderr
-    assert time.perf_counter() - start < 15.0   # was 20 s and more: Client.__del__ waiting
 
 
 def test_a_tiny_multibody_timeout_is_a_timeout_status(capsys):
@@ -463,7 +486,8 @@ def test_a_tiny_multibody_timeout_is_a_timeout_status(capsys):
                          ids=["keys", "explain"])
 def test_a_non_utf8_console_prints_without_a_traceback(env, argv):
     proc = subprocess.run([sys.executable, "-m", "comparison", *argv], capture_output=True,
-                          timeout=60, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT), **env})
+                          preexec_fn=cpu_limited(60), cwd=ROOT,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), **env})
     assert proc.returncode == 0, proc.stderr.decode(errors="replace")
     assert b"Traceback" not in proc.stderr
     assert len(proc.stdout) > 100

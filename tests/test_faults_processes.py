@@ -1,8 +1,13 @@
 """Clean process trees: the pool workers of a sweep die with their parent (issue 15).
 
-A ``--workers 2`` sweep runs in a subprocess; once its two workers exist, the main process gets
-SIGKILL, SIGTERM or SIGINT (the main process alone, not its process group, as a supervisor or
-``kill PID`` sends it), and no worker may be alive 5 s later.
+A ``--workers 2`` sweep runs in a subprocess; once its two workers are computing, the main
+process gets SIGKILL, SIGTERM or SIGINT (the main process alone, not its process group, as a
+supervisor or ``kill PID`` sends it), and no worker may outlive it.
+
+No wait here is bounded by wall-clock time, which a loaded machine stretches at will: each ends
+on an event (the workers exist, they have computed, the parent has exited).  Once the parent
+has exited, every worker must already be dead or being killed (a zombie, exiting, or with the
+SIGKILL its parent's death sends pending): that is read from /proc, not waited for.
 """
 
 import os
@@ -14,12 +19,23 @@ from pathlib import Path
 
 import pytest
 
+from conftest import cpu_limited
+
 pytestmark = pytest.mark.system  # kills subprocesses
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEP = ["sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01:0.06:6",
          "--method", "reference:Radau", "--t-end", "30", "--workers", "2", "--no-progress"]
-"""Six runs of a few seconds each: both workers are busy when the signal comes."""
+"""Six runs of a few seconds of CPU each: both workers are busy when the signal comes."""
+BUSY_CPU_S = 0.3
+"""CPU time each worker has used before the signal [s]: it is inside a run, past its imports."""
+RECHECKS = 20
+"""Reads of a worker that looks alive after its parent's exit: a worker that has just taken its
+SIGKILL from the queue shows neither the signal nor the exit flag for an instant."""
+_PF_EXITING = 0x4
+"""``task_struct.flags`` bit of a process inside ``exit()`` (field 9 of /proc/PID/stat)."""
+_SIGKILL_BIT = 1 << (signal.SIGKILL - 1)
+POLL_S = 0.05
 
 
 def _alive(pid: int) -> bool:
@@ -43,31 +59,73 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU time (user + system) a process has used [s]; 0 once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _wait_until(condition, *, while_alive: subprocess.Popen | None = None, what: str) -> None:
+    """Poll until ``condition()``; fail if ``while_alive`` exits first (the event never came)."""
+    while not condition():
+        if while_alive is not None and while_alive.poll() is not None:
+            raise AssertionError(f"the sweep ended before {what}: {while_alive.communicate()}")
+        time.sleep(POLL_S)
+
+
+def _doomed(pid: int) -> bool:
+    """The process is gone, a zombie, exiting, or has SIGKILL pending: it cannot run on."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        status = Path(f"/proc/{pid}/status").read_text()
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return True
+    if stat[0] in ("Z", "X") or int(stat[6]) & _PF_EXITING:
+        return True
+    pending = [int(line.split()[1], 16) for line in status.splitlines()
+               if line.startswith(("SigPnd:", "ShdPnd:"))]
+    return any(mask & _SIGKILL_BIT for mask in pending)
+
+
+def _survivors(workers: list[int]) -> list[int]:
+    """Workers not doomed, each read up to :data:`RECHECKS` times (a count, not a deadline)."""
+    out = []
+    for w in workers:
+        for _ in range(RECHECKS):
+            if _doomed(w):
+                break
+            time.sleep(POLL_S)
+        else:
+            out.append(w)
+    return out
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT],
                          ids=["SIGKILL", "SIGTERM", "SIGINT"])
 def test_no_worker_outlives_its_parent(tmp_path, sig):
     proc = subprocess.Popen([sys.executable, "-m", "comparison", *SWEEP, "--out", str(tmp_path)],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=cpu_limited(120))
     workers: list[int] = []
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and len(workers) < 2:
-            assert proc.poll() is None, proc.communicate()
-            workers = _children(proc.pid)
-            time.sleep(0.05)
-        assert len(workers) >= 2, "the pool never started"
-        time.sleep(0.5)   # both busy in a run
+        _wait_until(lambda: len(_children(proc.pid)) >= 2, while_alive=proc,
+                    what="its pool started")
+        workers = _children(proc.pid)
+        _wait_until(lambda: all(_cpu_s(w) >= BUSY_CPU_S for w in workers), while_alive=proc,
+                    what="both workers computed")
         proc.send_signal(sig)
-        # The pipes are closed only when every holder (the workers too) has exited: a caller
+        # The parent exits (SIGINT: once the runs in progress end, a bounded amount of CPU);
+        # the pipes close only when every holder (the workers too) has exited: a caller
         # reading them must not hang.
-        proc.communicate(timeout=15)
-        deadline = time.monotonic() + 5
-        while time.monotonic() < deadline and any(_alive(w) for w in workers):
-            time.sleep(0.1)
-        survivors = [w for w in workers if _alive(w)]
+        proc.wait()
+        survivors = _survivors(workers)
         assert survivors == [], f"workers {survivors} outlived their parent"
+        proc.communicate()
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import exudyn as exu
 
+from conftest import cpu_limited
 from reference import cable
 from reference.lumping import lump
 from reference.result import Status
@@ -319,7 +320,7 @@ def test_adaptive_blow_up_stops_instead_of_hanging():
             "r = solve(lump(preset('quad').with_({'ice.thickness': 0.06})), 'ODE23', "
             "rtol=100.0, atol=100.0); print(r.status.value)")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                          text=True, timeout=60)
+                          text=True, preexec_fn=cpu_limited(60))
     assert done.stdout.strip() == "diverged", done.stderr
 
 

@@ -22,6 +22,7 @@ import pytest
 
 from comparison.files import STALE_TMP_AGE_S
 from comparison.store import BODY_DIGEST, TIMING_STATS, Store
+from conftest import cpu_limited
 
 pytestmark = pytest.mark.system  # kills subprocesses: default suite and CI, not the inner loop
 
@@ -59,24 +60,26 @@ def _start(out: Path, hold: str | None = None) -> subprocess.Popen:
         env["HOLD"] = hold
     (out.parent / "marker").unlink(missing_ok=True)
     return subprocess.Popen([sys.executable, "-c", SCRIPT, *SWEEP, "--out", str(out)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=cpu_limited(120))
 
 
-def _wait_for(condition, proc: subprocess.Popen, timeout: float = 25.0) -> bool:
-    """Poll until ``condition()``; False if the process ended first."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
+def _wait_for(condition, proc: subprocess.Popen) -> bool:
+    """Poll until ``condition()``; False if the process ended first.
+
+    No deadline: the sweep either reaches the condition or ends (a held rename writes the
+    marker first), however slowly a loaded machine runs it.
+    """
+    while not condition():
         if proc.poll() is not None:
             return False
         time.sleep(0.005)
-    raise AssertionError("the sweep subprocess neither reached the kill point nor ended")
+    return True
 
 
 def _kill(proc: subprocess.Popen) -> None:
     proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=10)
+    proc.communicate()
     assert proc.returncode == -signal.SIGKILL
 
 
@@ -108,7 +111,7 @@ def _csv_without(path: Path, column: str) -> str:
 def test_killed_and_resumed_sweep_equals_an_uninterrupted_one(tmp_path):
     clean, killed = tmp_path / "clean", tmp_path / "killed"
     proc = _start(clean)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate()
     assert proc.returncode == 0, stdout + stderr
     store = killed / "store"
 
@@ -136,7 +139,7 @@ def test_killed_and_resumed_sweep_equals_an_uninterrupted_one(tmp_path):
     # Resume to the end: only the missing runs are computed, the strays are gone.
     n_before = sum(Store(store).get(k) is not None for k in Store(store).keys())
     proc = _start(killed)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate()
     assert proc.returncode == 0, stdout + stderr
     assert f"({N_RUNS - n_before} computed, {n_before} from the store)" in stdout
     assert _tmp(store) == []

@@ -26,7 +26,8 @@ def scenario(tmp_path):
     return str(path)
 
 
-def test_grid_of_a_range_and_a_list_writes_every_output_and_resumes(tmp_path, capsys, scenario):
+def test_grid_of_a_range_and_a_list_writes_every_output_and_resumes(tmp_path, capsys, scenario,
+                                                                   rendered_figures):
     out = tmp_path / "out"
     argv = ["sweep", "--scenario", scenario, "--vary", "spacer.damping_ratio=0.1:0.3:2",
             "--vary", "model.cable_law=polynomial,exact", *PAIR, "--t-end", "0.5",

@@ -127,8 +127,11 @@ def test_a_starved_timeout_is_rerun_serially_and_reported(tmp_path, monkeypatch)
     assert "load average" in text and "CPU" in text
 
 
-def test_a_timeout_that_had_the_cpu_is_not_rerun(tmp_path):
-    # One worker on its own gets a whole CPU: a timeout there is slowness, not starvation.
+def test_a_timeout_that_had_the_cpu_is_not_rerun(tmp_path, monkeypatch):
+    # A timeout whose run had the CPU is slowness, not starvation.  Whether this run had the
+    # CPU depends on the machine's load, so every share counts as enough here (the mirror of
+    # the starved test above); the share itself is judged in the test below.
+    monkeypatch.setattr(work_precision, "STARVED_CPU_SHARE", 0.0)
     lines = [Line("reference", "ExplicitEuler", "", "step", (1e-6,))]
     scene = preset("quad").with_({"ice.thickness": 0.04})
     result = run_work_precision(scene, t_end=0.3, lines=lines, n_timings=1, timeout=0.2,

@@ -7,6 +7,9 @@ through this module, so the backend is chosen once, before pyplot loads.
 from __future__ import annotations
 
 import io
+import os
+import struct
+import zlib
 from pathlib import Path
 
 import matplotlib
@@ -17,7 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
 
 from comparison.files import write_atomic  # noqa: E402
 
-__all__ = ["BUNDLE_COLORS", "CLASS_COLORS", "DPI", "OKABE_ITO", "placeholder", "plt", "save_figure"]
+__all__ = ["BUNDLE_COLORS", "CLASS_COLORS", "DPI", "FIGURES_ENV", "OKABE_ITO", "figures_rendered",
+           "placeholder", "plt", "save_figure", "unrendered_png"]
 
 DPI = 130
 BUNDLE_COLORS = {"twin": "tab:blue", "triple": "tab:orange", "quad": "tab:green"}
@@ -32,11 +36,39 @@ CLASS_COLORS = {"accurate": OKABE_ITO["bluish green"], "inaccurate": OKABE_ITO["
 (:class:`comparison.studies.stability.RunClass`), from :data:`OKABE_ITO`."""
 
 
+FIGURES_ENV = "SPACER_XCHECK_FIGURES"
+"""Environment variable: ``0`` (or ``off``, ``no``, ``false``) makes :func:`save_figure` write
+:func:`unrendered_png` instead of rendering.  Rendering is most of a figure's cost; the test
+suite sets it (tests/conftest.py) so that only the tests that read a figure pay for one, while
+every other output, link and file name is still written and checked."""
+
+
+def figures_rendered() -> bool:
+    """Whether :func:`save_figure` renders (``SPACER_XCHECK_FIGURES`` not set to off)."""
+    return os.environ.get(FIGURES_ENV, "1").strip().lower() not in ("0", "off", "no", "false")
+
+
+def unrendered_png() -> bytes:
+    """A valid 1 x 1 white PNG: what :func:`save_figure` writes when figures are off."""
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return (struct.pack(">I", len(body)) + kind + body
+                + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF))
+
+    header = struct.pack(">IIBBBBB", 1, 1, 8, 0, 0, 0, 0)   # 1 x 1, 8-bit greyscale
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(b"\x00\xff")) + chunk(b"IEND", b""))
+
+
 def save_figure(fig, path: Path, *, tight: bool = True, dpi: int = DPI) -> None:
     """Write a PNG atomically (a kill mid-write leaves the old file) and close the figure.
 
-    No "Software" metadata, so equal figures give equal bytes.
+    No "Software" metadata, so equal figures give equal bytes.  With :data:`FIGURES_ENV` off
+    the figure is closed unrendered and :func:`unrendered_png` is written in its place.
     """
+    if not figures_rendered():
+        plt.close(fig)
+        write_atomic(Path(path), unrendered_png())
+        return
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight" if tight else None,
                 metadata={"Software": None})
