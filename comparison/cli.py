@@ -14,7 +14,7 @@ import sys
 import warnings
 
 from comparison import __version__
-from comparison.commands import COMMANDS
+from comparison import commands
 from comparison.errors import EXIT_BAD_INPUT, BAD_INPUT_ERRORS
 
 
@@ -26,14 +26,26 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser with every command registered."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every command registered, or only the command ``only``.
+
+    One command's parser imports one command's module: the others' imports (studies, plots,
+    the cluster) are not paid for by a run that does not use them.
+    """
     parser = _Parser(prog="spacer-xcheck", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"spacer-xcheck {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in COMMANDS:
-        module.register(sub)
+    for name in [only] if only else commands.COMMANDS:
+        commands.load(name).register(sub)
     return parser
+
+
+def _command_named(argv: list[str]) -> str | None:
+    # The top-level options (--help, --version) take no value, so the first word that is not
+    # an option is the command; anything else (none, a typo) gets the full parser and its
+    # list of commands.
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return word if word in commands.COMMANDS else None
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
@@ -53,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (also used by the console script)."""
     warnings.showwarning = _one_line_warning
     _tolerant_console()
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_named(argv))
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

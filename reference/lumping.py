@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from reference import cable, catenary
 from reference.scene import Scene, SceneError, bare_tension
@@ -252,6 +251,10 @@ TABLE_KNOTS = 401
 
 def _exact_table(state: CableState, half_range: float) -> ExactCableTable:
     """Cubic Hermite table of the state's exact P_z(w) on [-2R, 2R], with analytic slopes."""
+    # Imported here: scipy.interpolate costs a fraction of a second to import and only the
+    # exact cable law needs it.
+    from scipy.interpolate import CubicHermiteSpline
+
     knots = np.linspace(-2.0 * half_range, 2.0 * half_range, TABLE_KNOTS)
     load, slope = state.point_load(knots)
     spline = CubicHermiteSpline(knots, load, slope)

@@ -7,6 +7,7 @@ import pytest
 
 from comparison.commands.sweep import parse_vary
 from comparison.errors import ArgumentError
+from comparison.output.plots.style import FIGURES_ENV
 from comparison.store import Store
 
 from conftest import run_cli
@@ -27,7 +28,8 @@ def scenario(tmp_path):
 
 
 def test_grid_of_a_range_and_a_list_writes_every_output_and_resumes(tmp_path, capsys, scenario,
-                                                                   rendered_figures):
+                                                                   monkeypatch):
+    monkeypatch.setenv(FIGURES_ENV, "1")   # the first run's figures are rendered and read
     out = tmp_path / "out"
     argv = ["sweep", "--scenario", scenario, "--vary", "spacer.damping_ratio=0.1:0.3:2",
             "--vary", "model.cable_law=polynomial,exact", *PAIR, "--t-end", "0.5",
@@ -56,6 +58,7 @@ def test_grid_of_a_range_and_a_list_writes_every_output_and_resumes(tmp_path, ca
     assert {s["ice.thickness"] for s in scenes} == {0.04}            # the scenario's value
     assert {s["spacer.damping_ratio"] for s in scenes} == {0.1, 0.3}
 
+    monkeypatch.setenv(FIGURES_ENV, "0")
     code, stdout, _ = run_cli(capsys, *argv)
     assert code == 0 and "(0 computed, 8 from the store)" in stdout
 
