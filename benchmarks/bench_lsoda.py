@@ -68,13 +68,13 @@ def per_output_time(system, eq, y0, grid):
 WAYS = {"engine": engine, "solve_ivp": stepped, "odeint": one_odeint, "ode": per_output_time}
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--bundle", default="quad")
     parser.add_argument("--ice-mm", type=float, default=40.0)
     parser.add_argument("--t-end", type=float, default=60.0)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     system = lump(preset(args.bundle).with_({"ice.thickness": args.ice_mm / 1000.0}))
     eq = Equations(system)
     y0 = np.concatenate([system.q0, system.v0])

@@ -25,16 +25,17 @@ BUNDLES = ("twin", "triple", "quad")
 THICKNESSES_MM = (10, 20, 30, 40, 50, 60)
 
 
-def sweep_seconds() -> float:
-    """One pass over the 18 paper scenes, lumping to static solve included [s]."""
+def sweep_seconds(thicknesses_mm=THICKNESSES_MM, settings=None) -> float:
+    """One pass over the paper scenes (18 by default), lumping to static solve included [s]."""
     start = time.perf_counter()
     for bundle in BUNDLES:
-        for mm in THICKNESSES_MM:
-            run(preset(bundle).with_({"ice.thickness": mm / 1000}), MethodSpec("reference", "LSODA", {}))
+        for mm in thicknesses_mm:
+            run(preset(bundle).with_({"ice.thickness": mm / 1000}),
+                MethodSpec("reference", "LSODA", dict(settings or {})))
     return time.perf_counter() - start
 
 
-def breakdown() -> None:
+def breakdown(t_end: float = 60.0) -> None:
     """Where one quad 30 mm run spends its time."""
     scene = preset("quad").with_({"ice.thickness": 0.03})
     t0 = time.perf_counter()
@@ -42,7 +43,7 @@ def breakdown() -> None:
     t1 = time.perf_counter()
     profile = cProfile.Profile()
     profile.enable()
-    trajectory = solve(system)
+    trajectory = solve(system, t_end=t_end)
     profile.disable()
     t2 = time.perf_counter()
     static_equilibrium(system, trajectory.final_coordinates)
@@ -58,15 +59,22 @@ def breakdown() -> None:
           f"the rest (scipy stepping, dense output, sampling) {max(integ - rhs - jac, 0):.3f} s")
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
-    sweep_seconds()  # warm-up: imports, caches
-    times = [sweep_seconds() for _ in range(args.repeats)]
-    print(f"18-run paper sweep, reference LSODA defaults: median {statistics.median(times):.2f} s "
-          f"(min {min(times):.2f}, max {max(times):.2f}, {args.repeats} repeats)")
-    breakdown()
+    parser.add_argument("--thicknesses-mm", type=float, nargs="+", default=THICKNESSES_MM,
+                        help="ice of the sweep's scenes [mm] (default: the paper's six)")
+    parser.add_argument("--t-end", type=float, default=None,
+                        help="end time [s] (default: the engine's)")
+    args = parser.parse_args(argv)
+    settings = {} if args.t_end is None else {"t_end": args.t_end}
+    n_runs = len(BUNDLES) * len(args.thicknesses_mm)
+    sweep_seconds(args.thicknesses_mm, settings)  # warm-up: imports, caches
+    times = [sweep_seconds(args.thicknesses_mm, settings) for _ in range(args.repeats)]
+    print(f"{n_runs}-run paper sweep, reference LSODA defaults: median "
+          f"{statistics.median(times):.2f} s (min {min(times):.2f}, max {max(times):.2f}, "
+          f"{args.repeats} repeats)")
+    breakdown(60.0 if args.t_end is None else args.t_end)
 
 
 if __name__ == "__main__":

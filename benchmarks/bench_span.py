@@ -28,6 +28,7 @@ from reference.scene import preset  # noqa: E402
 from reference.span_system import build_span as build_span_system  # noqa: E402
 
 from multibody import span_solve  # noqa: E402
+from multibody.solve import run_phases  # noqa: E402
 from multibody.span_build import build_span  # noqa: E402
 
 
@@ -69,7 +70,7 @@ def _probe(system, t_end, *, sensors=True, drag=True, guard=True) -> float:
             model.mbs.SetObjectParameter(damper, "springForceUserFunction", 0)
     phases = span_solve._phases("adaptive", t_end, span_solve.MAX_STEP)
     start = time.process_time()
-    span_solve._run(model, ss, phases, None, guard=guard)
+    run_phases(model, ss, phases, None, guard=guard)
     return time.process_time() - start
 
 

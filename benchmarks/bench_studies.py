@@ -54,14 +54,14 @@ def time_study(tree: Path, name: str, workers: int) -> dict[str, str | float]:
             "exit": done.returncode, "stderr": done.stderr.strip().splitlines()[-1:]}
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--tree", type=Path, action="append",
                         help="source tree to time (repeat; default: this checkout)")
     parser.add_argument("--only", action="append", choices=tuple(STUDIES),
                         help="time only these studies (repeat)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     trees = args.tree or [Path(__file__).resolve().parents[1]]
     names = args.only or list(DEFAULT_STUDIES)
     print(f"{'tree':40s} {'study':15s} {'wall [s]':>9s} {'CPU [s]':>9s}  load start -> end")
