@@ -20,7 +20,7 @@ METHOD = {"reference": "LSODA", "multibody": "DOPRI5"}
 def metrics(engine: str, **changes) -> dict:
     """Metrics of the quad (30 mm unless changed) over 5 s; asserts the run succeeded."""
     outcome = run(preset("quad").with_(changes), MethodSpec(engine, METHOD[engine],
-                                                            {"t_end": T_END, "timeout": 60.0}))
+                                                            {"t_end": T_END}))
     assert outcome.trajectory.status is Status.SUCCESS, outcome.trajectory.message
     assert outcome.static_message == "converged"
     return outcome.metrics

@@ -50,10 +50,11 @@ def test_relative_errors_nan_for_missing():
 
 
 def test_small_study_keeps_failed_points(tmp_path):
+    # No timeout: whether a point finishes must not depend on the machine's load.
     lines = [Line("reference", "LSODA", "analytic", "rtol", (1e-4, 1e-7)),
              Line("reference", "ExplicitEuler", "", "step", (1e-4, 0.05))]
     scene = preset("quad").with_({"ice.thickness": 0.04})
-    result = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=30,
+    result = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=None,
                                 store=Store(tmp_path / "store"), workers=1, progress=False)
     assert len(result.points) == 4
     failed = [p for p in result.points if not p.ok]
@@ -76,7 +77,7 @@ def test_small_study_keeps_failed_points(tmp_path):
     assert [r["err_peak_force"] for r in rows if r["status"] == "diverged"] == ["nan"]
     assert "Failed points (1 of 4" in render_markdown(work_precision_blocks(result))
     # Resume: a second call finds every point in the store.
-    again = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=30,
+    again = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=None,
                                store=Store(tmp_path / "store"), workers=1, progress=False)
     assert [p.time_s for p in again.points] == [p.time_s for p in result.points]
     assert [p.stats["timed_runs_s"] for p in again.points] == [p.stats["timed_runs_s"]
