@@ -21,7 +21,6 @@ from comparison.engines import (COMPARED_ENGINES, ENGINES, MethodSpec, check_for
 from comparison.errors import ArgumentError
 from comparison.files import OUTPUT_TARGETS, probe_writable, remove_abandoned_temporaries
 from reference.common import check_positive
-from comparison.sweep import use_executor
 from reference.sampling import COARSE_SAMPLE_S, FINE_SAMPLE_S, IMPACT_WINDOW_S
 from reference.scene import (BUNDLES, Scene, from_mapping, ice_thickness_from_mm, parse_value,
                              preset, read_toml)
@@ -363,6 +362,7 @@ def sweep_executor(args: argparse.Namespace) -> Iterator[Executor | None]:
         yield None
         return
     from comparison.cluster import dask_executor  # dask only when asked for
+    from comparison.sweep import use_executor   # the sweep machinery only for a sweep
 
     with dask_executor(args.scheduler) as executor, use_executor(executor):
         yield executor
