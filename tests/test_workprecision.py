@@ -50,10 +50,11 @@ def test_relative_errors_nan_for_missing():
 
 
 def test_small_study_keeps_failed_points(tmp_path):
+    # No timeout: whether a point finishes must not depend on the machine's load.
     lines = [Line("reference", "LSODA", "analytic", "rtol", (1e-4, 1e-7)),
              Line("reference", "ExplicitEuler", "", "step", (1e-4, 0.05))]
     scene = preset("quad").with_({"ice.thickness": 0.04})
-    result = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=30,
+    result = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=None,
                                 store=Store(tmp_path / "store"), workers=1, progress=False)
     assert len(result.points) == 4
     failed = [p for p in result.points if not p.ok]
@@ -76,7 +77,7 @@ def test_small_study_keeps_failed_points(tmp_path):
     assert [r["err_peak_force"] for r in rows if r["status"] == "diverged"] == ["nan"]
     assert "Failed points (1 of 4" in render_markdown(work_precision_blocks(result))
     # Resume: a second call finds every point in the store.
-    again = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=30,
+    again = run_work_precision(scene, t_end=0.5, lines=lines, n_timings=2, timeout=None,
                                store=Store(tmp_path / "store"), workers=1, progress=False)
     assert [p.time_s for p in again.points] == [p.time_s for p in result.points]
     assert [p.stats["timed_runs_s"] for p in again.points] == [p.stats["timed_runs_s"]
@@ -127,8 +128,11 @@ def test_a_starved_timeout_is_rerun_serially_and_reported(tmp_path, monkeypatch)
     assert "load average" in text and "CPU" in text
 
 
-def test_a_timeout_that_had_the_cpu_is_not_rerun(tmp_path):
-    # One worker on its own gets a whole CPU: a timeout there is slowness, not starvation.
+def test_a_timeout_that_had_the_cpu_is_not_rerun(tmp_path, monkeypatch):
+    # A timeout whose run had the CPU is slowness, not starvation.  Whether this run had the
+    # CPU depends on the machine's load, so every share counts as enough here (the mirror of
+    # the starved test above); the share itself is judged in the test below.
+    monkeypatch.setattr(work_precision, "STARVED_CPU_SHARE", 0.0)
     lines = [Line("reference", "ExplicitEuler", "", "step", (1e-6,))]
     scene = preset("quad").with_({"ice.thickness": 0.04})
     result = run_work_precision(scene, t_end=0.3, lines=lines, n_timings=1, timeout=0.2,
