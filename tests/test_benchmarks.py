@@ -24,8 +24,15 @@ def _load(name: str):
 
 
 def test_every_benchmark_has_a_smoke_run_here():
-    tested = {"bench_lsoda", "bench_multibody", "bench_reference", "bench_span", "bench_studies"}
+    tested = {"bench_frame", "bench_lsoda", "bench_multibody", "bench_reference", "bench_span",
+              "bench_studies"}
     assert {p.stem for p in BENCHMARKS.glob("*.py")} == tested
+
+
+def test_bench_frame(capsys):
+    assert _load("bench_frame").main(["--t-end", "0.01", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "reference  frame/bars" in out and "multibody  frame/bars" in out
 
 
 def test_bench_lsoda(capsys):

@@ -173,19 +173,6 @@ def test_the_engines_agree_on_the_frame_model(bundle, ice_mm):
     assert pair.passed, pair.failures()
 
 
-def test_the_frame_benchmark_runs_at_a_tiny_size(capsys):
-    # benchmarks/bench_frame.py is run by hand; this keeps it from rotting.
-    import importlib.util
-    from pathlib import Path
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_frame.py"
-    spec = importlib.util.spec_from_file_location("bench_frame", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    assert bench.main(["--t-end", "0.01", "--repeat", "1"]) == 0
-    out = capsys.readouterr().out
-    assert "reference  frame/bars" in out and "multibody  frame/bars" in out
-
-
 def test_work_precision_refuses_the_frame_until_it_studies_it(capsys, tmp_path):
     code, _, err = run_cli(capsys, "work-precision", "--bundle", "quad", "--set",
                            "spacer.model=frame", "--quick", "--out", str(tmp_path / "wp"))
