@@ -26,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from comparison.formulations import outcome_histories
+from comparison.formulations import formulation_of, outcome_histories
 from comparison.agreement import PairAgreement, Tolerances, compare_outcomes
+from comparison.bounds import check_runs, check_same_end
 from comparison.engines import ENGINES, MethodSpec, RunOutcome, check_spec, default_specs, run
 from comparison.errors import EngineError
 from comparison.histories import Histories
@@ -368,14 +369,17 @@ def simulate(scene: Scene | str | Path | None = None, *, bundle: str | None = No
     if model is not None and the_scene != model.system.scene:
         raise EngineError("scene: is not the scene the model was built from "
                           "(model.system.scene); leave scene, bundle and changes out")
-    spec = MethodSpec(engine, method or ENGINES[engine].default_method, dict(settings))
+    # The engine's default in the scene's formulation, as the CLI picks it (span: Radau).
+    spec = MethodSpec(engine, method or ENGINES[engine].default_for(formulation_of(the_scene)),
+                      dict(settings))
     check_spec(spec)
+    check_runs([(the_scene, spec)])
     outcome = run(the_scene, spec, model=model)
     default = spec.label + ("+model" if model is not None else "")
     return RunResult.from_outcome(outcome, name or default)
 
 
-def _spec(item: str | MethodSpec, settings: Mapping[str, Any]) -> MethodSpec:
+def _spec(item: str | MethodSpec, settings: Mapping[str, Any], formulation: str) -> MethodSpec:
     if isinstance(item, MethodSpec):
         spec = MethodSpec(item.engine, item.method, {**settings, **item.settings})
     else:
@@ -383,7 +387,8 @@ def _spec(item: str | MethodSpec, settings: Mapping[str, Any]) -> MethodSpec:
         if engine not in ENGINES:
             raise EngineError(f"method {item!r}: engine {engine!r} must be one of "
                               f"{', '.join(ENGINES)}")
-        spec = MethodSpec(engine, method or ENGINES[engine].default_method, dict(settings))
+        spec = MethodSpec(engine, method or ENGINES[engine].default_for(formulation),
+                          dict(settings))
     check_spec(spec)
     return spec
 
@@ -426,10 +431,16 @@ def compare(*runs: RunResult, methods: Sequence[str | MethodSpec] | None = None,
         if methods is not None or scene is not None or bundle is not None or settings:
             raise EngineError("compare: give either runs or methods/scene/settings, not both")
         results = list(runs)
+        # Runs to different end times differ by construction: no disagreement to report.
+        check_same_end([MethodSpec(r.engine, r.method, {"t_end": r.settings["t_end"]}
+                                   if "t_end" in r.settings else {}) for r in results])
     else:
         the_scene = _scene(scene, bundle, ice_mm, changes)
-        specs = [_spec(m, settings) for m in methods] if methods else [
-            MethodSpec(s.engine, s.method, dict(settings)) for s in default_specs()]
+        formulation = formulation_of(the_scene)
+        specs = [_spec(m, settings, formulation)
+                 for m in (methods or [s.engine for s in default_specs()])]
+        check_same_end(specs)
+        check_runs((the_scene, spec) for spec in specs)   # every run refused before the first
         results = [RunResult.from_outcome(run(the_scene, spec)) for spec in specs]
     missing = [r.name for r in results if r.outcome is None]
     if missing:

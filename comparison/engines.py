@@ -30,6 +30,7 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
+from comparison.bounds import check_run, named
 from comparison.errors import EngineError
 from comparison.formulations import formulation_of, get_formulation
 from reference.common import check_choice, check_positive
@@ -325,7 +326,7 @@ def check_spec(spec: MethodSpec) -> None:
     check_choice(f"{spec.engine} method", spec.method, tuple(eng.methods), error=EngineError)
     for name, value in spec.settings.items():
         setting = eng.setting(name)
-        where = f"{spec.label} setting {name}"
+        where = f"{spec.label} setting {named(name)}"
         if setting.type is float:
             check_positive(where, value, error=EngineError)
         elif setting.choices:
@@ -362,6 +363,7 @@ def run(scene: Scene, spec: MethodSpec, *, system: Any | None = None,
     check_spec(spec)
     formulation = get_formulation(formulation_of(scene))
     check_formulation(spec, formulation.name)
+    check_run(scene, spec)
     implementation = engine_of(spec.engine).implementation(formulation.name)
     extra = {}
     if model is not None:

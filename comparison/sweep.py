@@ -53,7 +53,9 @@ from typing import Callable, Iterable, Iterator, Sequence
 
 from tqdm import tqdm
 
-from comparison.engines import MethodSpec, run
+from comparison.bounds import check_runs, check_workers
+from comparison.engines import MethodSpec, check_spec, run
+from comparison.files import digest
 from comparison.formulations import DEFAULT_FORMULATION, formulation_of, get_formulation
 from comparison.store import (RunRecord, Store, code_version, package_versions,
                               record_from_outcome, run_key, warn_rejected)
@@ -115,6 +117,17 @@ class SweepResult:
 def plan(scenes: Iterable[Scene], specs: Sequence[MethodSpec]) -> list[Task]:
     """Every scene with every spec (scene-major order), each with its store key."""
     return [Task(scene.to_dict(), spec, run_key(scene, spec)) for scene in scenes for spec in specs]
+
+
+def check_batch(tasks: Sequence[Task], workers: int | None = None) -> None:
+    """Raise ArgumentError (a ValueError) for a batch one of whose runs breaks a bound or a
+    rule of its method, or for a bad worker count: the whole batch is refused before its first
+    run (:mod:`comparison.bounds`, the CLI's own checks), never run into a MemoryError."""
+    check_workers(workers)
+    for spec in {digest([t.spec.engine, t.spec.method, t.spec.settings]): t.spec
+                 for t in tasks}.values():
+        check_spec(spec)
+    check_runs((t.scene_dict, t.spec) for t in {t.key: t for t in tasks}.values())
 
 
 def run_task(task: Task) -> RunRecord:
@@ -235,6 +248,7 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
     SweepResult
     """
     start = time.perf_counter()
+    check_batch(tasks, workers)
     if executor is None:
         executor = _DEFAULT_EXECUTOR.get()
     store.clean_temporaries()
@@ -253,6 +267,8 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
         else:
             pending[task.key] = task
     n_cached = len(found)
+    if pending:
+        store.check_writable(pending)
 
     def finish(record: RunRecord) -> None:
         if record.status != "error" and record.code_version != code_version():

@@ -34,11 +34,20 @@ def check_positive(name: str, value: Any, *, unit: str = "", error: type[Excepti
     suffix = f" [{unit}]" if unit else ""
     try:
         number = float(value)
-    except (TypeError, ValueError):
-        raise error(f"{name} = {value!r}: must be a finite number > 0{suffix}") from None
+    except (TypeError, ValueError, OverflowError):   # OverflowError: an int beyond 1e308
+        raise error(f"{name} = {short_repr(value)}: must be a finite number > 0{suffix}") from None
     if isinstance(value, bool) or not (math.isfinite(number) and number > 0.0):
-        raise error(f"{name} = {value!r}: must be a finite number > 0{suffix}")
+        raise error(f"{name} = {short_repr(value)}: must be a finite number > 0{suffix}")
     return number
+
+
+def short_repr(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters; an integer too long to print
+    (Python refuses over 4300 digits) is named by its number of digits."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str], *,

@@ -11,6 +11,7 @@ import math
 from typing import Any, Mapping
 
 from reference import cable, conductors, units
+from reference.common import short_repr
 from reference.parameters import (BARE_STATE_KEYS, BY_KEY, DEFAULT_CONDUCTOR,
                                   MAX_ICE_THICKNESS_M, SAG_RATIO_RANGE, SceneError)
 
@@ -120,8 +121,12 @@ def ice_thickness_from_mm(value_mm: float) -> float:
     SceneError
         Not finite, or in (0, 0.5) mm: 0.025 mm of ice is nothing, 0.025 m is a design case.
     """
-    if not math.isfinite(value_mm):
-        raise SceneError(f"--ice-mm = {value_mm!r}: must be a finite number [mm]")
+    try:        # a string, or an integer too large for a float (10**400), is no thickness
+        finite = not isinstance(value_mm, (bool, str)) and math.isfinite(value_mm)
+    except (TypeError, OverflowError):
+        finite = False
+    if not finite:
+        raise SceneError(f"--ice-mm = {short_repr(value_mm)}: must be a finite number [mm]")
     if 0.0 < value_mm < MIN_ICE_FLAG_MM:
         hint = (f"; did you mean --ice-mm {value_mm * 1000:g}?"
                 if 1.0 <= value_mm * 1000 <= 1000 * MAX_ICE_THICKNESS_M else "")

@@ -34,6 +34,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from reference import conductors, units
+from reference.common import short_repr
 from reference.parameters import (BARE_STATE_KEYS, BUNDLES, BY_KEY, DEFAULT_CONDUCTOR,
                                   DEFAULT_SHEDDING, DESIGN_KEYS, FIT_RANGE_NAMES, GROUPS, KEYS,
                                   OPTIONAL_KEYS, Parameter, PARAMETERS, POSITION_GRID_TOLERANCE,
@@ -42,6 +43,10 @@ from reference.parameters import (BARE_STATE_KEYS, BUNDLES, BY_KEY, DEFAULT_COND
 # import them from here); the rules themselves live in reference.line_inputs.
 from reference.line_inputs import (bare_state_key, bare_tension, check_bare_state,  # noqa: F401
                                    conductor_defaults, ice_thickness_from_mm)
+
+
+MAX_INTEGER_BITS = 53
+"""Largest integer a scene value may be [bits]: every integer a float holds exactly (9e15)."""
 
 
 def _unknown_key_message(key: str, where: str = "key") -> str:
@@ -53,6 +58,10 @@ def _unknown_key_message(key: str, where: str = "key") -> str:
 def _coerce(param: Parameter, value: Any) -> Any:
     """Return ``value`` cleaned to the parameter's type, or raise SceneError."""
     key = param.key
+    for item in value if isinstance(value, (list, tuple)) else (value,):
+        # A 400-digit literal would overflow float(), a 5000-digit one even repr().
+        if isinstance(item, int) and item.bit_length() > MAX_INTEGER_BITS:
+            raise SceneError(f"{key} = {short_repr(item)}: too large a number for any key")
     if value is None and key in DESIGN_KEYS:
         return None
     if param.key == "model.fit_half_range" and isinstance(value, str):
@@ -339,6 +348,9 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise SceneError(f"{where}: is not valid TOML ({exc})") from None
     except RecursionError:
         raise SceneError(f"{where}: is nested too deeply to be a scenario") from None
+    except ValueError as exc:   # an integer literal beyond Python's 4300-digit limit
+        raise SceneError(f"{where}: has a number too long to read ({str(exc).split(':')[0]})"
+                         ) from None
 
 
 def from_toml(path: str | Path) -> Scene:

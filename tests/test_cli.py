@@ -38,7 +38,7 @@ def test_simulate_table_and_explain(capsys):
     (["simulate", "--bundle", "hexa", "--ice-mm", "30"], "invalid choice: 'hexa'"),
     (["simulate", "--ice-mm", "30"], "--bundle: missing"),
     (["simulate", "--bundle", "quad", "--method", "RK99"], "must be one of RK45, DOP853"),
-    (["simulate", "--bundle", "quad", "--rtol", "-1"], "--rtol = -1.0: must be a finite number > 0"),
+    (["simulate", "--bundle", "quad", "--rtol", "-1"], "rtol (--rtol) = -1.0: must be a finite number > 0"),
     (["simulate", "--bundle", "quad", "--set", "noequals"], "must be KEY=VALUE"),
     (["simulate", "--bundle", "quad", "--set", "ice.shedding_subconductor=7"], "in 1..4"),
     (["simulate", "--bundle", "quad", "--scenario", "/nonexistent.toml"], "cannot be read"),

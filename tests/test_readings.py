@@ -145,8 +145,8 @@ def test_reproduce_without_readings_says_how_to_get_them(tmp_path, capsys):
     (["--bundles", "hexa"], "--bundles: 'hexa'"),
     (["--thicknesses", "10,x"], "comma-separated"),
     (["--method", "reference:Nope"], "must be one of"),
-    (["--t-end", "-1"], "--t-end = -1.0"),
-    (["--workers", "0"], "must be >= 1"),
+    (["--t-end", "-1"], "t_end (--t-end) = -1.0"),
+    (["--workers", "0"], "workers (--workers) = 0: must be in [1, 1024]"),
 ])
 def test_readings_bad_input_exit_2(tmp_path, capsys, extra, message):
     code, _, err = run_cli(capsys, "readings", "--out", str(tmp_path), *extra)

@@ -67,8 +67,8 @@ def test_reproduce_exit_1_on_disagreement(tmp_path, capsys):
     (["--thicknesses", "500"], "in [0, 200] mm"),
     (["--history-scene", "quad:45"], "not in the sweep"),
     (["--history-scene", "quad"], "BUNDLE:MM"),
-    (["--workers", "0"], "must be >= 1"),
-    (["--t-end", "-1"], "--t-end = -1.0"),
+    (["--workers", "0"], "workers (--workers) = 0: must be in [1, 1024]"),
+    (["--t-end", "-1"], "t_end (--t-end) = -1.0"),
     (["--method", "reference:Nope"], "must be one of"),
 ])
 def test_reproduce_bad_input_exit_2(tmp_path, capsys, extra, message):

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from comparison.commands.common import (add_execution_arguments, add_output_arguments, bundle_list,
-                                        check_positive_flags, check_workers, sweep_executor,
+                                        check_workers, sweep_executor,
                                         thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 from comparison.store import Store
@@ -53,19 +53,13 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
-def _check_segments(name: str, n: int) -> None:
-    if n < 4 or n % 4:
-        raise ArgumentError(f"--{name} = {n}: must be a multiple of 4 (>= 4): the three-spacer "
-                            "layout puts spacers at 0.25, 0.5 and 0.75 L, each on a node")
-
-
 def main(args: argparse.Namespace) -> int:
     """Sweep, judge, plot, report; exit 3 if a run failed."""
     bundles, thicknesses = bundle_list(args.bundles), thickness_list(args.thicknesses)
     checks = thickness_list(args.check_thicknesses)
-    _check_segments("segments", args.segments)
-    _check_segments("check-segments", args.check_segments)
-    check_positive_flags(args, ("span_t_end", "lumped_t_end", "timeout"))
+    study.check_arguments(segments=args.segments, check_segments=args.check_segments,
+                          span_t_end=args.span_t_end, lumped_t_end=args.lumped_t_end,
+                          timeout=args.timeout)
     check_workers(args)
     for variant in study.VARIANTS:   # scene keys checked before any run starts
         variant.scene(bundles[0], thicknesses[0], args.segments)

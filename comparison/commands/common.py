@@ -15,27 +15,17 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Iterator
 
+from comparison import bounds
 from comparison.agreement import Tolerances
+from comparison.bounds import check_run_bounds
 from comparison.engines import (COMPARED_ENGINES, ENGINES, MethodSpec, check_formulation,
                                 check_spec, default_specs, parse_method)
 from comparison.errors import ArgumentError
 from comparison.files import OUTPUT_TARGETS, probe_writable, remove_abandoned_temporaries
 from reference.common import check_positive
 from comparison.sweep import use_executor
-from reference.sampling import COARSE_SAMPLE_S, FINE_SAMPLE_S, IMPACT_WINDOW_S
 from reference.scene import (BUNDLES, Scene, from_mapping, ice_thickness_from_mm, parse_value,
                              preset, read_toml)
-
-T_END_RANGE_S = (1e-3, 600.0)
-"""Accepted end times [s]: from a millisecond (the impact itself takes 15-55 ms) to ten minutes
-(the cable modes, 0.1-0.4 Hz, have decayed long before; longer is a typo for a smaller number)."""
-MAX_FIXED_STEPS = 1e8
-"""Most steps a fixed-step run may take (t_end / step): about a minute per 10^6 steps of the
-slower engine, so beyond this a run would not end in any reasonable time."""
-MAX_OUTPUT_VALUES = 5e7
-"""Largest history a run may produce [samples x channels]: 400 MB of float64 per run, held in
-memory by the engine and again by the comparison."""
-
 
 def add_scene_arguments(parser: argparse.ArgumentParser, *, ice_required: bool = False) -> None:
     """--bundle, --ice-mm, --scenario, --set KEY=VALUE."""
@@ -82,10 +72,6 @@ def scene_from_args(args: argparse.Namespace) -> Scene:
             raise ArgumentError(f"--set {item!r}: must be KEY=VALUE, e.g. ice.density=917")
         changes[key.strip()] = parse_value(key.strip(), text)
     return scene.with_(changes)
-
-
-_SHARED_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout")
-"""Settings with their own flag in every engine (the first group of --help)."""
 
 
 def _engine_flags() -> dict[str, tuple[str, ...]]:
@@ -150,67 +136,12 @@ def spec_from_args(args: argparse.Namespace, formulation: str = "lumped") -> Met
             raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: not an option of the "
                                 f"{engine.name} engine")
         settings[name] = value
-    check_positive_flags(settings, _SHARED_SETTINGS)
     spec = MethodSpec(engine.name, args.method or engine.default_for(formulation), settings)
     check_spec(spec)
     # The formulation first: its refusal names the methods that formulation takes.
     check_formulation(spec, formulation)
     check_run_bounds(spec)
     return spec
-
-
-def check_run_bounds(spec: MethodSpec, where: str = "") -> None:
-    """Raise ArgumentError for a setting the method cannot use or a run beyond the bounds.
-
-    A ``step`` for an adaptive method (one engine refuses it mid-sweep, the other ignores it),
-    a ``t_end`` outside :data:`T_END_RANGE_S`, more than :data:`MAX_FIXED_STEPS` fixed steps.
-    """
-    label = where or spec.label
-    info = ENGINES[spec.engine].methods[spec.method]
-    step, t_end = spec.settings.get("step"), spec.settings.get("t_end")
-    if step is not None and not info.fixed_step:
-        fixed = [m for m, i in ENGINES[spec.engine].methods.items() if i.fixed_step]
-        raise ArgumentError(f"{label}: step = {step!r}: {spec.method} is adaptive (use rtol/atol); "
-                            f"step is for the fixed-step methods {', '.join(fixed)}")
-    if t_end is not None:
-        check_t_end(t_end, label)
-    if step is not None and t_end is not None and t_end / step > MAX_FIXED_STEPS:
-        raise ArgumentError(f"{label}: step = {step!r} s: {t_end:g} s would take "
-                            f"{t_end / step:.3g} steps, more than {MAX_FIXED_STEPS:.0e}; use a "
-                            "larger step or a shorter --t-end")
-
-
-def check_t_end(t_end: float, where: str = "") -> None:
-    """Raise ArgumentError unless ``t_end`` lies in :data:`T_END_RANGE_S` [s]."""
-    low, high = T_END_RANGE_S
-    if not low <= t_end <= high:
-        raise ArgumentError(f"--t-end = {t_end!r}: must be in [{low:g}, {high:g}] s"
-                            + (f" ({where})" if where else ""))
-
-
-def output_values(scene: Scene, t_end: float) -> float:
-    """Samples x channels of one run's histories (positions, velocities, member forces)."""
-    samples = min(t_end, IMPACT_WINDOW_S) / FINE_SAMPLE_S
-    samples += max(t_end - IMPACT_WINDOW_S, 0.0) / COARSE_SAMPLE_S + 1
-    n = scene.n
-    nodes, stations = 1, 1
-    if scene["model.formulation"] == "span":
-        nodes, stations = scene["span.segments"] - 1, len(scene["spacer.positions"])
-    return samples * (4 * n * nodes + stations * n * (n - 1) // 2 + 1)
-
-
-def check_output_size(scenes, specs, default_t_end: float = 60.0) -> None:
-    """Raise ArgumentError if a run of these scenes and specs would exceed
-    :data:`MAX_OUTPUT_VALUES` (a time history too large for memory)."""
-    for spec in specs:
-        t_end = spec.settings.get("t_end", default_t_end)
-        for scene in scenes:
-            size = output_values(scene, t_end)
-            if size > MAX_OUTPUT_VALUES:
-                raise ArgumentError(
-                    f"--t-end = {t_end:g} s: a {scene.bundle} run of the "
-                    f"{scene['model.formulation']} formulation would record {size:.3g} values (samples x channels), more than "
-                    f"{MAX_OUTPUT_VALUES:.0e}; shorten --t-end or use fewer span.segments")
 
 
 def prepare_outputs(out: Path, store: Path | None = None) -> None:
@@ -280,13 +211,13 @@ def specs_from_args(args) -> list[MethodSpec]:
     Used by every sweep-type command whose runs are ``--method`` specs.
     """
     specs = [parse_spec(t) for t in args.method] or default_specs()
-    check_positive_flags(args, ("t_end", "timeout"))
     for name in ("t_end", "timeout"):
         value = getattr(args, name)
         if value is None:
             continue
         specs = [MethodSpec(s.engine, s.method, {**s.settings, name: value}) for s in specs]
     for spec in specs:
+        check_spec(spec)
         check_run_bounds(spec)
     return specs
 
@@ -342,12 +273,9 @@ def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def check_workers(args: argparse.Namespace) -> None:
-    """--workers must be >= 1, and means nothing on a cluster (its workers are its own)."""
-    if args.workers is not None and args.workers < 1:
-        raise ArgumentError(f"--workers = {args.workers}: must be >= 1")
-    if args.workers is not None and args.scheduler:
-        raise ArgumentError(f"--workers = {args.workers}: not used with --scheduler (the "
-                            "cluster's workers run the sweep); drop one of them")
+    """--workers in [1, MAX_WORKERS], and not beside --scheduler (the library's own check,
+    :func:`comparison.bounds.check_workers`)."""
+    bounds.check_workers(args.workers, args.scheduler)
 
 
 @contextlib.contextmanager

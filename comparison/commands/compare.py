@@ -17,11 +17,11 @@ import sys
 
 from comparison.formulations import outcome_histories
 from comparison.agreement import ADEQUACY_TOLERANCES, compare_outcomes
+from comparison.bounds import check_output_size, check_run_bounds, check_same_end
 from comparison.commands.common import (add_scene_arguments, add_tolerance_arguments,
-                                        check_output_size, check_positive_flags, check_run_bounds,
                                         parse_spec, scene_from_args, tolerances_from_args)
-from comparison.engines import (ENGINES, MethodSpec, check_formulation, default_specs,
-                                parse_method, run)
+from comparison.engines import (ENGINES, MethodSpec, check_formulation, check_spec,
+                                default_specs, parse_method, run)
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 from comparison.formulation_agreement import compare_formulations
 from comparison.formulations import FORMULATIONS, formulation_of, get_formulation
@@ -78,7 +78,6 @@ def main(args: argparse.Namespace) -> int:
     """Run every spec, print the agreement tables; exit 1 on disagreement, 3 on a failed run."""
     scene = scene_from_args(args)
     tolerances = tolerances_from_args(args)
-    check_positive_flags(args, ("t_end",))
     base_formulation = formulation_of(scene)
     texts = args.method or [s.engine for s in default_specs()]
     runs = [_spec_and_formulation(t, base_formulation) for t in texts]
@@ -87,12 +86,9 @@ def main(args: argparse.Namespace) -> int:
     scenes = [scene.with_({"model.formulation": f}) if f != base_formulation else scene
               for _, f in runs]
     specs = [MethodSpec(s.engine, s.method, {"t_end": args.t_end, **s.settings}) for s, _ in runs]
-    ends = {s.settings["t_end"] for s in specs}
-    if len(ends) > 1:
-        # Runs to different end times differ by construction: that is no disagreement.
-        raise ArgumentError("--method: the runs end at different times (" + ", ".join(
-            f"{s.label} t_end={s.settings['t_end']:g}" for s in specs) + "); compare needs one "
-            "t_end: give --t-end, or the same t_end in every --method")
+    for spec in specs:
+        check_spec(spec)
+    check_same_end(specs)
     for spec in specs:
         check_run_bounds(spec)
     for sc, spec in zip(scenes, specs):

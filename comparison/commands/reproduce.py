@@ -17,9 +17,10 @@ import sys
 import time
 from pathlib import Path
 
+from comparison.bounds import check_output_size
 from comparison.commands.common import (add_execution_arguments, add_output_arguments,
                                         add_spec_arguments, add_tolerance_arguments, bundle_list,
-                                        check_output_size, check_workers, prepare_outputs,
+                                        check_workers, prepare_outputs,
                                         specs_from_args, sweep_executor, thickness_list,
                                         tolerances_from_args)
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError

@@ -7,9 +7,9 @@ import json
 import sys
 from pathlib import Path
 
+from comparison.bounds import check_output_size
 from comparison.commands.common import (add_method_arguments, add_scene_arguments,
-                                        check_output_size, prepare_outputs, scene_from_args,
-                                        spec_from_args)
+                                        prepare_outputs, scene_from_args, spec_from_args)
 from comparison.engines import MethodSpec, RunOutcome, run
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 from comparison.output.run_files import strict_json, write_run_files

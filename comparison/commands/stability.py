@@ -13,8 +13,9 @@ from pathlib import Path
 
 from reference.scene import BUNDLES
 
+from comparison.bounds import check_t_end
 from comparison.commands.common import (add_execution_arguments, check_positive_flags,
-                                        check_t_end, check_workers, prepare_outputs, sweep_executor)
+                                        check_workers, prepare_outputs, sweep_executor)
 from comparison.errors import EXIT_OK
 from comparison.store import Store
 

@@ -24,9 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from comparison.bounds import check_output_size
 from comparison.commands.common import (add_execution_arguments, add_output_arguments,
                                         add_scene_arguments, add_spec_arguments,
-                                        add_tolerance_arguments, check_output_size, check_workers,
+                                        add_tolerance_arguments, check_workers,
                                         prepare_outputs, scene_from_args, specs_from_args,
                                         sweep_executor, tolerances_from_args)
 from comparison.engines import check_formulation

@@ -14,9 +14,10 @@ from pathlib import Path
 
 from reference.scene import BUNDLES
 
+from comparison.bounds import check_t_end
 from comparison.commands.common import (add_execution_arguments, check_positive_flags,
-                                        check_t_end, check_workers, prepare_outputs,
-                                        scene_from_args, sweep_executor)
+                                        check_workers, prepare_outputs, scene_from_args,
+                                        sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.store import Store
 

@@ -23,14 +23,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 from comparison.agreement import ADEQUACY_TOLERANCES, Tolerances
+from comparison.bounds import check_t_end, named
 from comparison.engines import ENGINES, MethodSpec
 from comparison.formulation_agreement import FormulationPair, compare_formulations
 from comparison.store import RunRecord, Store
 from comparison.sweep import SweepResult, plan, run_sweep
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
+from comparison.errors import ArgumentError
+from reference.common import check_positive, short_repr
 from reference.sampling import IMPACT_PEAK_END_S
 from reference.scene import Scene, preset
 
@@ -135,6 +138,27 @@ class Adequacy:
         return [r for b, t in self.grid if (r := self.record(variant, b, t)) is not None]
 
 
+def check_arguments(*, segments: Any, check_segments: Any, span_t_end: Any,
+                    lumped_t_end: Any = None, timeout: Any = None) -> None:
+    """Raise ArgumentError (a ValueError) for an argument of :func:`run_adequacy` that breaks
+    its rule: the same check, and text, for the library caller and the ``adequacy`` command.
+
+    ``segments`` and ``check_segments`` must be multiples of 4 (the three-spacer layout puts
+    spacers at 0.25, 0.5 and 0.75 L, each on a node), the end times [s] in the run bounds
+    (:data:`comparison.bounds.T_END_RANGE_S`), ``timeout`` [s] a finite number > 0.
+    """
+    for name, n in (("segments", segments), ("check_segments", check_segments)):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 4 or n % 4:
+            raise ArgumentError(f"{named(name)} = {short_repr(n)}: must be a multiple of 4 "
+                                "(>= 4): the three-spacer layout puts spacers at 0.25, 0.5 and "
+                                "0.75 L, each on a node")
+    check_t_end(span_t_end, name="span_t_end")
+    if lumped_t_end is not None:
+        check_t_end(lumped_t_end, name="lumped_t_end")
+    if timeout is not None:
+        check_positive(named("timeout"), timeout, error=ArgumentError)
+
+
 def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
                  thicknesses_mm: Sequence[float] = PAPER_THICKNESSES_MM, *, store: Store,
                  segments: int = SEGMENTS, check_segments: int = CHECK_SEGMENTS,
@@ -161,6 +185,8 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
     timeout : float, optional
         Wall-clock limit per run [s].
     """
+    check_arguments(segments=segments, check_segments=check_segments, span_t_end=span_t_end,
+                    lumped_t_end=lumped_t_end, timeout=timeout)
     grid = tuple(paper_grid(bundles, thicknesses_mm))
     checks = tuple(float(t) for t in check_thicknesses_mm if float(t) in {t for _, t in grid})
     extra = {} if timeout is None else {"timeout": timeout}
