@@ -8,12 +8,14 @@ of the directory.  :func:`remove_abandoned_temporaries` tidies up after killed w
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import io
 import json
 import os
 import re
 import socket
+import stat
 import tempfile
 import time
 from contextlib import contextmanager
@@ -169,3 +171,39 @@ def probe_writable(directory: Path) -> None:
         if isinstance(exc, FileExistsError) or (directory.exists() and not directory.is_dir()):
             reason = "exists and is not a directory"
         raise OSError(exc.errno, reason, str(directory)) from None
+
+
+def read_limited(path: Path, limit: int) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, never blocking or unbounded.
+
+    A link is followed and what it points to is checked: a FIFO (which would block), a device
+    (``/dev/zero`` never ends), a directory, or a file larger than ``limit`` is refused unread.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    OSError
+        With ``strerror`` saying why (not a regular file, too large, unreadable) and
+        ``filename`` set to ``path``.
+    """
+    st = os.stat(path)
+    _check_regular(st, path, limit)
+    # O_NONBLOCK: a FIFO put there since the stat opens at once (and is then refused).
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        _check_regular(os.fstat(fd), path, limit)
+        with os.fdopen(os.dup(fd), "rb") as f:
+            data = f.read(limit + 1)
+    finally:
+        os.close(fd)
+    if len(data) > limit:   # grew since the stat
+        raise OSError(errno.EFBIG, f"is larger than {limit} bytes", str(path))
+    return data
+
+
+def _check_regular(st: os.stat_result, path: Path, limit: int) -> None:
+    if not stat.S_ISREG(st.st_mode):
+        raise OSError(errno.EINVAL, "is not a regular file", str(path))
+    if st.st_size > limit:
+        raise OSError(errno.EFBIG, f"is larger than {limit} bytes", str(path))

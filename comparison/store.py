@@ -33,6 +33,7 @@ import io
 import json
 import os
 import platform
+import stat
 import warnings
 import zipfile
 from dataclasses import dataclass
@@ -41,8 +42,11 @@ from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 
+from comparison.bounds import MAX_OUTPUT_VALUES
+from comparison.errors import ArgumentError
 from comparison.formulations import outcome_histories
-from comparison.files import digest, remove_abandoned_temporaries, write_atomic
+from comparison.files import (digest, probe_writable, read_limited,
+                              remove_abandoned_temporaries, write_atomic)
 from comparison.histories import Histories, compact_histories
 
 if TYPE_CHECKING:  # annotations only: the store keeps records, it runs nothing
@@ -68,6 +72,19 @@ inputs."""
 
 BODY_DIGEST = "body_sha256"
 """JSON entry holding :func:`comparison.files.digest` of every other entry of the record file."""
+
+MAX_RECORD_BYTES = 16 << 20
+"""Largest record file read [bytes]: a record is tens of kB (its metrics, settings, scene and
+versions); anything near this is not one of ours."""
+
+MAX_HISTORIES_BYTES = 8 * int(MAX_OUTPUT_VALUES) + (1 << 20)
+"""Largest histories file read, on disk and expanded [bytes]: the largest history a run may
+record (:data:`comparison.bounds.MAX_OUTPUT_VALUES` float64 values), plus the archive's own
+bytes."""
+
+MAX_JSON_DEPTH = 16
+"""Deepest nesting of a record file: a record is four levels deep (the file, the record, the
+scene or metrics, a list value)."""
 
 STORE_TARGETS = r"[0-9a-f]{64}\.(json|npz)"
 """Names of the files the store writes (``<key>.json``, ``<key>.npz``): the only targets whose
@@ -258,7 +275,18 @@ def _npz_bytes(h: Histories) -> bytes:
     return buf.getvalue()
 
 
+class _TooLarge(ValueError):
+    """An archive that would expand beyond :data:`MAX_HISTORIES_BYTES`."""
+
+
 def _histories_from_npz(data: bytes) -> Histories:
+    # The sizes the archive declares, before anything is expanded: a few kB of deflated zeros
+    # may stand for gigabytes.
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        expanded = sum(info.file_size for info in zf.infolist())
+    if expanded > MAX_HISTORIES_BYTES:
+        raise _TooLarge(f"its histories would expand to {expanded} bytes, larger than "
+                        f"{MAX_HISTORIES_BYTES}")
     with np.load(io.BytesIO(data), allow_pickle=False) as z:
         extras = {name[len("extra_"):]: z[name] for name in z.files if name.startswith("extra_")}
         return Histories(z["times"], z["rotation_deg"], z["x"], z["z"], z["member_forces"],
@@ -313,6 +341,68 @@ def _type_problem(fields: dict) -> str | None:
     for name, value in fields["metrics"].items():
         if not (_is_number(value) or (isinstance(value, list) and all(map(_is_number, value)))):
             return f"metric {name} = {value!r:.40}: must be a number or a list of numbers"
+    return None
+
+
+def _depth(value: Any) -> int:
+    """Nesting depth of parsed JSON (a number or string is 0), without recursion."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        item, level = stack.pop()
+        deepest = max(deepest, level)
+        if deepest > MAX_JSON_DEPTH:
+            break
+        if isinstance(item, dict):
+            stack.extend((v, level + 1) for v in item.values())
+        elif isinstance(item, list):
+            stack.extend((v, level + 1) for v in item)
+    return deepest
+
+
+def _metrics_problem(fields: dict) -> str | None:
+    """Why the metrics are not exactly the set the record's formulation measures, or None."""
+    from comparison.formulations import DEFAULT_FORMULATION, get_formulation  # registry imports us
+    name = fields["scene"].get("model.formulation", DEFAULT_FORMULATION)
+    declared, present = set(get_formulation(name).metric_keys), set(fields["metrics"])
+    if declared != present:
+        missing, extra = sorted(declared - present), sorted(present - declared)
+        return (f"its metrics are not those of the {name} formulation (missing: "
+                f"{', '.join(missing) or 'none'}; unknown: {', '.join(extra) or 'none'})"[:300])
+    return None
+
+
+def _histories_problem(h: Histories, scene: dict) -> str | None:
+    """Why the histories do not have the shapes of a run of ``scene``, or None.
+
+    ``times`` (n_t,) strictly increasing, ``rotation_deg`` (n_t,), ``x`` and ``z`` (n_t, n) for
+    the bundle's n subconductors, ``member_forces`` (n_t, m) with one label per member and at
+    least one member, every extra (n_t, ...); every array of numbers.
+    """
+    from reference.parameters import BUNDLES
+
+    n = BUNDLES[scene["bundle"]]
+    arrays = {"times": h.times, "rotation_deg": h.rotation_deg, "x": h.x, "z": h.z,
+              "member_forces": h.member_forces,
+              **{f"extra_{k}": v for k, v in h.extras.items()}}
+    for name, values in arrays.items():
+        if not np.issubdtype(values.dtype, np.number):
+            return f"{name} has dtype {values.dtype}, not numbers"
+    n_t = h.times.shape[0] if h.times.ndim == 1 else -1
+    m = len(h.member_labels)
+    want = {"times": (n_t,), "rotation_deg": (n_t,), "x": (n_t, n), "z": (n_t, n),
+            "member_forces": (n_t, m)}
+    if n_t < 1:
+        return f"times has shape {h.times.shape}, not (n_t,) with n_t >= 1"
+    for name, shape in want.items():
+        if arrays[name].shape != shape:
+            return f"{name} has shape {arrays[name].shape}, not {shape}"
+    if m < 1:
+        return "have no member forces"
+    for name, values in arrays.items():
+        if name.startswith("extra_") and (values.ndim < 1 or values.shape[0] != n_t):
+            return f"{name} has shape {values.shape}, not ({n_t}, ...)"
+    if n_t > 1 and not np.all(np.diff(h.times) > 0):
+        return "times are not strictly increasing"
     return None
 
 
@@ -381,15 +471,19 @@ class Store:
             rejected (it is then never used, and a sweep runs it again).
         """
         try:
-            text = self._json_path(key).read_text(encoding="utf-8")
+            raw = read_limited(self._json_path(key), MAX_RECORD_BYTES)
         except FileNotFoundError:
             return None, None
-        except (OSError, UnicodeDecodeError) as exc:
-            return None, f"cannot be read ({getattr(exc, 'strerror', None) or exc})"
+        except OSError as exc:
+            return None, f"cannot be read ({exc.strerror or exc})"
         try:
-            meta = json.loads(text)
-        except ValueError:
+            meta = json.loads(raw.decode("utf-8"))
+        except RecursionError:
+            return None, "is nested too deeply to be a record"
+        except ValueError:   # UnicodeDecodeError included
             return None, "is not valid JSON"
+        if _depth(meta) > MAX_JSON_DEPTH:
+            return None, f"is nested too deeply to be a record (more than {MAX_JSON_DEPTH} levels)"
         if not isinstance(meta, dict) or meta.get("format") != RECORD_FORMAT:
             return None, f"is not a record of format {RECORD_FORMAT}"
         if meta.get(BODY_DIGEST) != _body_digest(meta):
@@ -401,9 +495,9 @@ class Store:
         if problem:
             return None, problem
         try:
-            data = self._npz_path(key).read_bytes()
-        except OSError:
-            return None, "its histories file is missing or unreadable"
+            data = read_limited(self._npz_path(key), MAX_HISTORIES_BYTES)
+        except OSError as exc:
+            return None, f"its histories file is missing or unreadable ({exc.strerror or exc})"
         if hashlib.sha256(data).hexdigest() != meta.get("histories_sha256"):
             return None, "its histories do not match their digest"
         fields, problem = _checked_scene(fields, expected)
@@ -413,10 +507,19 @@ class Store:
         for name in ("static_coordinates", "static_x", "static_z", "nominal_x", "nominal_z"):
             if fields[name] is not None:
                 fields[name] = tuple(fields[name])
+        problem = _metrics_problem(fields)
+        if problem:
+            return None, problem
         try:
-            return RunRecord(**fields, histories=_histories_from_npz(data)), None
+            histories = _histories_from_npz(data)
+        except _TooLarge as exc:
+            return None, str(exc)
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
             return None, f"cannot be read back ({type(exc).__name__})"
+        problem = _histories_problem(histories, fields["scene"])
+        if problem:
+            return None, f"its histories {problem}"
+        return RunRecord(**fields, histories=histories), None
 
     def get(self, key: str, expected: tuple[dict, Any] | None = None) -> RunRecord | None:
         """The record stored under ``key``, or None if missing or rejected (with one warning
@@ -449,6 +552,27 @@ class Store:
         meta[BODY_DIGEST] = _body_digest(meta)
         text = json.dumps(meta, sort_keys=True, indent=1, allow_nan=True) + "\n"
         write_atomic(self._json_path(record.key), text.encode("utf-8"))
+
+    def check_writable(self, keys) -> None:
+        """Raise ArgumentError (a ValueError) unless the records of ``keys`` can be written:
+        the directory is created and probed, and no record path is a directory (which the
+        atomic rename could not replace).  Called before a sweep's first run, so an impossible
+        store is found before the work, not after it.
+        """
+        try:
+            probe_writable(self.root)
+        except OSError as exc:
+            raise ArgumentError(f"store {str(self.root)!r}: cannot write there "
+                                f"({exc.strerror})") from None
+        for key in keys:
+            for path in (self._json_path(key), self._npz_path(key)):
+                try:
+                    is_dir = stat.S_ISDIR(os.lstat(path).st_mode)
+                except FileNotFoundError:
+                    continue
+                if is_dir:
+                    raise ArgumentError(f"store record {str(path)!r}: is a directory, so the "
+                                        "run's record cannot be written there; move it away")
 
     def clean_temporaries(self) -> int:
         """Remove the temporary files that killed writers left behind.
