@@ -56,7 +56,7 @@ def register(sub) -> None:
 def main(args: argparse.Namespace) -> int:
     """Sweep, judge, plot, report; exit 3 if a run failed."""
     bundles, thicknesses = bundle_list(args.bundles), thickness_list(args.thicknesses)
-    checks = thickness_list(args.check_thicknesses)
+    checks = thickness_list(args.check_thicknesses, "check-thicknesses")
     study.check_arguments(segments=args.segments, check_segments=args.check_segments,
                           span_t_end=args.span_t_end, lumped_t_end=args.lumped_t_end,
                           timeout=args.timeout)

@@ -24,17 +24,66 @@ from comparison.errors import ArgumentError
 from comparison.files import OUTPUT_TARGETS, probe_writable, remove_abandoned_temporaries
 from reference.common import check_positive
 from comparison.sweep import use_executor
+from reference.conductors import CATALOGUE_KEYS
+from reference.parameters import BARE_STATE_KEYS
 from reference.scene import (BUNDLES, Scene, from_mapping, ice_thickness_from_mm, parse_value,
                              preset, read_toml)
+
+def nonempty_path(text: str) -> Path:
+    """argparse type of a path flag: an empty string is an error, never the current directory."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty (give a path)")
+    return Path(text)
+
+
+def nonempty(text: str) -> str:
+    """argparse type of an address or selection flag: an empty string is an error, never the
+    default it would otherwise fall back to."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return text
+
 
 def add_scene_arguments(parser: argparse.ArgumentParser, *, ice_required: bool = False) -> None:
     """--bundle, --ice-mm, --scenario, --set KEY=VALUE."""
     g = parser.add_argument_group("scene")
     g.add_argument("--bundle", choices=tuple(BUNDLES), help="bundle preset (docs/model.md §9)")
     g.add_argument("--ice-mm", type=float, metavar="B", help="radial ice thickness [mm]")
-    g.add_argument("--scenario", metavar="FILE.toml", help="scenario file; flags override it")
+    g.add_argument("--scenario", metavar="FILE.toml", type=nonempty_path,
+                   help="scenario file; flags override it")
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key, e.g. --set spacer.damping_ratio=0.1 (repeatable)")
+
+
+def explicit_keys(args: argparse.Namespace) -> dict[str, str]:
+    """Scene keys the user gave explicitly -> where (``--set``, ``--ice-mm`` or the scenario
+    file): a later change that would silently drop one of them (another conductor, bundle or
+    bare-state key) is a contradiction to report, naming both."""
+    where: dict[str, str] = {}
+    if args.scenario:
+        for table, entries in read_toml(args.scenario).items():
+            if isinstance(entries, dict):
+                for key in entries:
+                    where[f"{table}.{key}"] = f"the scenario {str(args.scenario)!r}"
+    for item in args.set:
+        where[item.partition("=")[0].strip()] = "--set"
+    if getattr(args, "ice_mm", None) is not None:
+        where["ice.thickness"] = "--ice-mm"
+    return where
+
+
+def check_no_dropped_keys(change: str, key: str, explicit: dict[str, str]) -> None:
+    """Raise ArgumentError if changing ``key`` (by ``change``, e.g. ``--vary bundle``) would
+    replace a key the user gave explicitly: the bundle resets the shedding subconductor, the
+    conductor name its catalogue values, one bare-state key the others."""
+    dropped = {"bundle": ("ice.shedding_subconductor",),
+               "conductor.name": CATALOGUE_KEYS}.get(key, ())
+    if key in BARE_STATE_KEYS:
+        dropped = tuple(k for k in BARE_STATE_KEYS if k != key)
+    clash = [k for k in dropped if k in explicit and explicit.get(key) != explicit[k]]
+    if clash:
+        raise ArgumentError(f"{change}: {clash[0]} is given by {explicit[clash[0]]}, and "
+                            f"changing {key} would silently replace it; drop one of them")
 
 
 def scene_from_args(args: argparse.Namespace) -> Scene:
@@ -63,6 +112,9 @@ def scene_from_args(args: argparse.Namespace) -> Scene:
         scene = preset(args.bundle)
     else:
         raise ArgumentError("--bundle: missing; give --bundle {twin,triple,quad} or --scenario FILE")
+    if any(item.partition("=")[0].strip() == "conductor.name" for item in args.set):
+        scenario = {k: v for k, v in explicit_keys(args).items() if v != "--set"}
+        check_no_dropped_keys("--set conductor.name", "conductor.name", scenario)
     changes = {}
     if args.ice_mm is not None:
         changes["ice.thickness"] = ice_thickness_from_mm(args.ice_mm)
@@ -205,11 +257,27 @@ def add_spec_arguments(parser: argparse.ArgumentParser, *, t_end_help: str) -> N
                              "'timeout' and the command exits 3 (default: none)")
 
 
+def check_distinct_methods(texts: list[str]) -> None:
+    """Raise ArgumentError naming both if two ``--method`` texts name one run: the same engine,
+    method (in any case; a bare engine is its default method) and settings."""
+    seen: dict[tuple, str] = {}
+    for text in texts:
+        head, *items = text.split(",")
+        engine, method = parse_method(head.strip())
+        method = (method or ENGINES[engine].default_method).casefold()
+        key = (engine, method, tuple(sorted(i.replace(" ", "") for i in items)))
+        if key in seen:
+            raise ArgumentError(f"--method {seen[key]!r} and --method {text!r}: the same run "
+                                "twice; give each method once")
+        seen[key] = text
+
+
 def specs_from_args(args) -> list[MethodSpec]:
     """Every --method (default both engines' defaults), with --t-end and --timeout applied.
 
     Used by every sweep-type command whose runs are ``--method`` specs.
     """
+    check_distinct_methods(args.method)
     specs = [parse_spec(t) for t in args.method] or default_specs()
     for name in ("t_end", "timeout"):
         value = getattr(args, name)
@@ -258,8 +326,10 @@ def tolerances_from_args(args: argparse.Namespace) -> Tolerances:
 
 def add_output_arguments(parser: argparse.ArgumentParser) -> None:
     """--out DIR and --store DIR."""
-    parser.add_argument("--out", default="out", type=Path, help="output directory (default out/)")
-    parser.add_argument("--store", type=Path, help="run store directory (default OUT/store)")
+    parser.add_argument("--out", default="out", type=nonempty_path,
+                        help="output directory (default out/)")
+    parser.add_argument("--store", type=nonempty_path,
+                        help="run store directory (default OUT/store)")
 
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
@@ -267,7 +337,7 @@ def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
     Dask cluster instead of local processes (checked by :func:`check_workers`)."""
     parser.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
+    parser.add_argument("--scheduler", metavar="ADDRESS", type=nonempty,
                         help="Dask scheduler, e.g. tcp://10.0.0.5:8786: runs go to its workers, "
                              "the store stays here (needs the cluster extra)")
 
@@ -320,10 +390,11 @@ def bundle_list(text: str) -> list[str]:
     return values
 
 
-def thickness_list(text: str) -> list[float]:
-    """``--thicknesses 10,30`` [mm]: distinct numbers in [0, 200]."""
-    values = _csv_list(text, "thicknesses", float)
+def thickness_list(text: str, what: str = "thicknesses") -> list[float]:
+    """``--thicknesses 10,30`` [mm]: distinct numbers in [0, 200]; ``what`` is the flag's name
+    in the messages (``check-thicknesses``)."""
+    values = _csv_list(text, what, float)
     for v in values:
         if not (math.isfinite(v) and 0 <= v <= 200):
-            raise ArgumentError(f"--thicknesses: {v!r} must be a number in [0, 200] mm")
+            raise ArgumentError(f"--{what}: {v!r} must be a number in [0, 200] mm")
     return values

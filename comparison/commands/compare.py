@@ -44,7 +44,8 @@ def register(sub) -> None:
                         "reference:Radau,formulation=span compares the lumped and the span "
                         "model (different models: judged against the adequacy tolerance, "
                         f"{ADEQUACY_TOLERANCES.rotation_deg:g} deg / "
-                        f"{ADEQUACY_TOLERANCES.force_rel:.0%}, not the --tol-* flags)")
+                        f"{100 * ADEQUACY_TOLERANCES.force_rel:g} %%, not the --tol-* flags)")
+    # argparse %-formats help texts: a literal percent sign is written %%.
     p.add_argument("--t-end", type=float, default=60.0,
                    help="end time of every run without its own t_end [s] (default 60)")
     add_tolerance_arguments(p)

@@ -20,7 +20,7 @@ from pathlib import Path
 from comparison.bounds import check_output_size
 from comparison.commands.common import (add_execution_arguments, add_output_arguments,
                                         add_spec_arguments, add_tolerance_arguments, bundle_list,
-                                        check_workers, prepare_outputs,
+                                        check_workers, nonempty, prepare_outputs,
                                         specs_from_args, sweep_executor, thickness_list,
                                         tolerances_from_args)
 from comparison.errors import EXIT_DISAGREE, EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
@@ -51,7 +51,7 @@ def register(sub) -> None:
                    help="radial ice thicknesses [mm], comma-separated (default 10,...,60)")
     add_spec_arguments(p, t_end_help="end time of every run [s] (default: the engines' default, 60 s)")
     add_execution_arguments(p)
-    p.add_argument("--history-scene", metavar="BUNDLE:MM",
+    p.add_argument("--history-scene", metavar="BUNDLE:MM", type=nonempty,
                    help="scene of the time-history overlay (default quad:40, else the last scene)")
     add_tolerance_arguments(p)
     p.set_defaults(func=main)

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from comparison.bounds import check_output_size
 from comparison.commands.common import (add_method_arguments, add_scene_arguments,
-                                        prepare_outputs, scene_from_args, spec_from_args)
+                                        nonempty_path, prepare_outputs, scene_from_args,
+                                        spec_from_args)
 from comparison.engines import MethodSpec, RunOutcome, run
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 from comparison.output.run_files import strict_json, write_run_files
@@ -24,13 +25,13 @@ def register(sub) -> None:
     add_scene_arguments(p)
     add_method_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--out", type=Path, metavar="DIR",
+    p.add_argument("--out", type=nonempty_path, metavar="DIR",
                    help="also write history.csv, members.csv, history.png, "
                         "static_positions.png and run.json into DIR")
     p.add_argument("--animate", action="store_true",
                    help="write an animation of the cross-section into --out (GIF; MP4 when "
                         "ffmpeg is on PATH)")
-    p.add_argument("--solution-file", metavar="PATH",
+    p.add_argument("--solution-file", metavar="PATH", type=nonempty_path,
                    help="multibody engine: write Exudyn's coordinates solution file there "
                         "(for exudyn.interactive.SolutionViewer)")
     p.set_defaults(func=main)

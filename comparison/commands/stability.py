@@ -15,7 +15,8 @@ from reference.scene import BUNDLES
 
 from comparison.bounds import check_t_end
 from comparison.commands.common import (add_execution_arguments, check_positive_flags,
-                                        check_workers, prepare_outputs, sweep_executor)
+                                        check_workers, nonempty_path, prepare_outputs,
+                                        sweep_executor)
 from comparison.errors import EXIT_OK
 from comparison.store import Store
 
@@ -25,7 +26,8 @@ def register(sub) -> None:
     p = sub.add_parser("stability", help="stability map of the fixed-step methods",
                        description=__doc__.splitlines()[0])
     p.add_argument("--bundle", choices=tuple(BUNDLES), required=True, help="bundle preset")
-    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--out", default="out", type=nonempty_path,
+                   help="output directory (default: out)")
     p.add_argument("--t-end", type=float, help="end time of every run [s] (default 1; quick 0.3)")
     p.add_argument("--tol", type=float, default=0.01,
                    help="relative error of an 'accurate' run (default 0.01)")

@@ -27,7 +27,8 @@ import numpy as np
 from comparison.bounds import check_output_size
 from comparison.commands.common import (add_execution_arguments, add_output_arguments,
                                         add_scene_arguments, add_spec_arguments,
-                                        add_tolerance_arguments, check_workers,
+                                        add_tolerance_arguments, check_no_dropped_keys,
+                                        check_workers, explicit_keys, nonempty,
                                         prepare_outputs, scene_from_args, specs_from_args,
                                         sweep_executor, tolerances_from_args)
 from comparison.engines import check_formulation
@@ -37,6 +38,7 @@ from comparison.output.study_files import where_text, write_study_figures
 from comparison.output.summaries import write_study_outputs
 from comparison.studies.parameter_study import Axis, grid_scenes, run_study
 from comparison.store import Store
+from reference import conductors
 from reference.scene import BUNDLES, PARAMETERS, SceneError, parse_value
 
 FIGURE = "sweep_metrics.png"
@@ -83,10 +85,23 @@ def parse_vary(text: str) -> Axis:
             values = tuple(parse_value(key, item) for item in items)
         except SceneError as exc:
             raise ArgumentError(f"--vary {text!r}: {exc}") from None
-    if len(set(values)) != len(values):
-        raise ArgumentError(f"--vary {text!r}: values repeat ({', '.join(map(str, values))}); "
-                            "each grid point must be a different scene")
+    seen: dict = {}
+    for value in values:
+        same = _identity(key, value)
+        if same in seen:   # Drake and drake are one catalogue conductor
+            raise ArgumentError(f"--vary {text!r}: {seen[same]!r} and {value!r} are the same "
+                                "value; each grid point must be a different scene")
+        seen[same] = value
     return Axis(key, values)
+
+
+def _identity(key: str, value):
+    """What makes two values of ``key`` the same scene: names compare without case (the
+    catalogue and the choices are case-insensitive or lower-case), numbers by value."""
+    if key == "conductor.name" and isinstance(value, str):
+        row = conductors.find(value)
+        return row.name if row is not None else value.strip().casefold()
+    return value.casefold() if isinstance(value, str) else value
 
 
 def _bundle_axis(text: str, spec: str) -> Axis:
@@ -161,6 +176,10 @@ def axes_from_args(args: argparse.Namespace) -> list[Axis]:
             by_ice_mm = axis.key == "ice.thickness" and args.ice_mm is not None
             flag = "--ice-mm" if by_ice_mm else "--set"
             raise ArgumentError(f"--vary {axis.key}: also fixed by {flag}; drop one of them")
+    explicit = explicit_keys(args)
+    for axis in axes:
+        check_no_dropped_keys(f"--vary {axis.key}", axis.key,
+                              {k: v for k, v in explicit.items() if k not in seen})
     size = math.prod(len(a.values) for a in axes)
     if size > MAX_GRID_POINTS:
         raise ArgumentError(f"--vary: the grid has {size} scenes, more than {MAX_GRID_POINTS}")
@@ -210,7 +229,7 @@ def register(sub) -> None:
                         "figures' x axis)")
     add_spec_arguments(p, t_end_help="end time of every run [s] (default: the engines' default, 60 s)")
     add_output_arguments(p)
-    p.add_argument("--history-at", metavar="KEY=VALUE,...",
+    p.add_argument("--history-at", metavar="KEY=VALUE,...", type=nonempty,
                    help="grid point whose history is written (history_point.csv/.png), by "
                         "values of the varied keys, e.g. bundle=quad,ice.thickness=25mm "
                         "(default: the first grid point)")

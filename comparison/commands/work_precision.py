@@ -16,8 +16,8 @@ from reference.scene import BUNDLES
 
 from comparison.bounds import check_t_end
 from comparison.commands.common import (add_execution_arguments, check_positive_flags,
-                                        check_workers, prepare_outputs, scene_from_args,
-                                        sweep_executor)
+                                        check_workers, nonempty_path, prepare_outputs,
+                                        scene_from_args, sweep_executor)
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.store import Store
 
@@ -33,10 +33,12 @@ def register(sub) -> None:
     g.add_argument("--bundle", choices=tuple(BUNDLES), nargs="+", help="bundle preset(s)")
     g.add_argument("--ice-mm", type=float, nargs="+", metavar="B",
                    help="radial ice thickness(es) [mm]")
-    g.add_argument("--scenario", metavar="FILE.toml", help="scenario file; flags override it")
+    g.add_argument("--scenario", metavar="FILE.toml", type=nonempty_path,
+                   help="scenario file; flags override it")
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key (repeatable)")
-    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--out", default="out", type=nonempty_path,
+                   help="output directory (default: out)")
     p.add_argument("--t-end", type=float, default=60.0, help="end time of every run [s] (default 60)")
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
@@ -50,6 +52,11 @@ def register(sub) -> None:
 
 
 def _scenes(args: argparse.Namespace) -> list:
+    for flag, values in (("--bundle", args.bundle), ("--ice-mm", args.ice_mm)):
+        for i, value in enumerate(values or []):
+            if value in values[:i]:   # 10 and 10.0 too: one scene, studied twice
+                raise ArgumentError(f"{flag} {' '.join(map(str, values))}: {value!r} is "
+                                    "given twice; each value once")
     bundles = args.bundle or [None]
     ices = args.ice_mm or [None]
     scenes = []
