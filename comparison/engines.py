@@ -23,6 +23,7 @@ multibody engine runs.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass, field
@@ -32,6 +33,7 @@ import numpy as np
 
 from comparison.bounds import check_run, named
 from comparison.errors import EngineError
+from comparison.files import probe_target, written_privately
 from comparison.formulations import formulation_of, get_formulation
 from reference.common import check_choice, check_positive
 from reference.result import STATS_KEYS, MethodInfo, Setting, StaticResult, StaticSolveError, Trajectory
@@ -372,7 +374,17 @@ def run(scene: Scene, spec: MethodSpec, *, system: Any | None = None,
                               "Exudyn model, run it with engine 'multibody'")
         system, extra = model.system, {"model": model}
     system = system if system is not None else formulation.build(scene)
-    trajectory = implementation.run(system, spec.method, {**spec.settings, **extra})
+    target = spec.settings.get("solution_file")
+    if target is None:
+        trajectory = implementation.run(system, spec.method, {**spec.settings, **extra})
+    else:
+        probe_target(target)   # a directory or an unwritable place: before the run
+        # Exudyn writes privately, the file then replaces the target (never through a link).
+        with written_privately(target) as scratch:
+            trajectory = implementation.run(system, spec.method,
+                                            {**spec.settings, **extra, "solution_file": scratch})
+        trajectory = dataclasses.replace(
+            trajectory, settings={**trajectory.settings, "solution_file": str(target)})
     if trajectory.status.ok:
         static = implementation.static(system, trajectory, **extra)
     else:

@@ -30,7 +30,7 @@ _TMP_SUFFIX = ".tmp"
 _TMP_NAME = re.compile(r"\.(?P<target>.+)~(?P<host>[^~/]+)~(?P<pid>[0-9]+)~[A-Za-z0-9_]+\.tmp")
 """The exact shape of :func:`write_atomic`'s temporary names: ``.<target>~<host>~<pid>~<random>.tmp``
 (the random part is :func:`tempfile.mkstemp`'s)."""
-OUTPUT_TARGETS = r"[\w.-]+\.(csv|md|html|png|svg|pdf|json|txt)"
+OUTPUT_TARGETS = r"[\w.-]+\.(csv|md|html|png|svg|pdf|json|txt|gif|mp4)"
 """Names of the files the commands write into ``--out`` (tables, reports, figures)."""
 
 
@@ -148,6 +148,59 @@ def remove_abandoned_temporaries(directory: Path, targets: str) -> int:
             tmp.unlink(missing_ok=True)
             removed += 1
     return removed
+
+
+@contextmanager
+def written_privately(path: Path) -> Iterator[Path]:
+    """A scratch file for a writer that takes a file name (Pillow, ffmpeg, Exudyn), then the
+    result replaces ``path`` atomically.
+
+    The writer writes into a private temporary directory (same file name, so a writer that
+    reads the format from the suffix sees it); on leaving the block normally the bytes go to
+    ``path`` through :func:`write_atomic`: a link at ``path`` is replaced, never followed, and a
+    writer stopped halfway (an exception, a Ctrl-C) leaves the old file whole.
+
+    Yields
+    ------
+    pathlib.Path
+        Where the writer writes.
+    """
+    path = Path(path)
+    with tempfile.TemporaryDirectory(prefix="spacer-xcheck-") as scratch:
+        scratch_path = Path(scratch) / path.name
+        yield scratch_path
+        if scratch_path.exists():
+            write_atomic(path, scratch_path.read_bytes())
+
+
+def probe_target(path: Path) -> None:
+    """Check that ``path`` can be (re)written by :func:`write_atomic`: its directory is created
+    and writable, and ``path`` is not a directory (a link or a file there is replaced).
+
+    Raises
+    ------
+    OSError
+        With ``filename`` set to ``path`` and ``strerror`` saying why.
+    """
+    path = Path(path)
+    if path.is_dir() and not path.is_symlink():
+        raise OSError(errno.EISDIR, "is a directory, so the file cannot be written there",
+                      str(path))
+    try:
+        probe_writable(path.parent)
+    except OSError as exc:
+        raise OSError(exc.errno, f"its directory cannot be written ({exc.strerror})",
+                      str(path)) from None
+
+
+def probe_outputs(directory: Path, targets: str) -> None:
+    """Raise OSError naming the first entry of ``directory`` whose name is an output name
+    (matching ``targets``) but which is a directory: no output could replace it."""
+    target = re.compile(targets)
+    for entry in sorted(Path(directory).iterdir()):
+        if target.fullmatch(entry.name) and entry.is_dir() and not entry.is_symlink():
+            raise OSError(errno.EISDIR, "is a directory where an output file goes; move it away",
+                          str(entry))
 
 
 def probe_writable(directory: Path) -> None:

@@ -18,9 +18,9 @@ import time
 from pathlib import Path
 
 from comparison.commands.common import (add_execution_arguments, add_output_arguments, bundle_list,
-                                        check_workers, sweep_executor,
+                                        check_workers, prepare_outputs, sweep_executor,
                                         thickness_list)
-from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
+from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
 from comparison.store import Store
 from comparison.studies import adequacy as study
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM
@@ -65,8 +65,8 @@ def main(args: argparse.Namespace) -> int:
         variant.scene(bundles[0], thicknesses[0], args.segments)
     preset(bundles[0])
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     store = Store(args.store if args.store is not None else out / "store")
+    prepare_outputs(out, store.root)   # before the first run, not after the last
     start = time.perf_counter()
     with sweep_executor(args):
         result = study.run_adequacy(

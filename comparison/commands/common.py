@@ -21,7 +21,8 @@ from comparison.bounds import check_run_bounds
 from comparison.engines import (COMPARED_ENGINES, ENGINES, MethodSpec, check_formulation,
                                 check_spec, default_specs, parse_method)
 from comparison.errors import ArgumentError
-from comparison.files import OUTPUT_TARGETS, probe_writable, remove_abandoned_temporaries
+from comparison.files import (OUTPUT_TARGETS, probe_outputs, probe_writable,
+                              remove_abandoned_temporaries)
 from reference.common import check_positive
 from comparison.sweep import use_executor
 from reference.conductors import CATALOGUE_KEYS
@@ -213,6 +214,11 @@ def prepare_outputs(out: Path, store: Path | None = None) -> None:
         except OSError as exc:
             raise ArgumentError(f"{flag} {str(directory)!r}: cannot write there "
                                 f"({exc.strerror})") from None
+    try:
+        probe_outputs(out, OUTPUT_TARGETS)
+    except OSError as exc:
+        raise ArgumentError(f"--out {str(out)!r}: {Path(exc.filename).name} {exc.strerror}"
+                            ) from None
     remove_abandoned_temporaries(out, OUTPUT_TARGETS)
 
 

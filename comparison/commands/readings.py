@@ -18,7 +18,8 @@ import sys
 from pathlib import Path
 
 from comparison.commands.common import (add_execution_arguments, add_output_arguments, bundle_list,
-                                        check_workers, specs_from_args, sweep_executor,
+                                        check_workers, prepare_outputs, specs_from_args,
+                                        sweep_executor,
                                         thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
 from comparison.store import Store
@@ -55,8 +56,8 @@ def main(args: argparse.Namespace) -> int:
     check_workers(args)
 
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     store = Store(args.store if args.store is not None else out / "store")
+    prepare_outputs(out, store.root)   # before the first run, not after the last
     with sweep_executor(args):
         result = run_readings(grid, spec, store, workers=args.workers,
                               progress=False if args.no_progress else None)

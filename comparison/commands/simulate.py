@@ -12,6 +12,7 @@ from comparison.commands.common import (add_method_arguments, add_scene_argument
                                         nonempty_path, prepare_outputs, scene_from_args,
                                         spec_from_args)
 from comparison.engines import MethodSpec, RunOutcome, run
+from comparison.files import probe_target
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 from comparison.output.run_files import strict_json, write_run_files
 from comparison.run_summary import design_lines, run_sections, run_title
@@ -82,9 +83,21 @@ def main(args: argparse.Namespace) -> int:
             raise ArgumentError(f"--solution-file {args.solution_file}: only the multibody "
                                 f"engine writes one (--engine multibody), not {spec.engine}")
         spec = MethodSpec(spec.engine, spec.method,
-                          {**spec.settings, "solution_file": args.solution_file})
+                          {**spec.settings, "solution_file": str(args.solution_file)})
+    if args.solution_file:
+        try:
+            probe_target(args.solution_file)
+        except OSError as exc:
+            raise ArgumentError(f"--solution-file {str(args.solution_file)!r}: "
+                                f"{exc.strerror}") from None
     if args.out is not None:
         prepare_outputs(args.out)
+        if args.animate:
+            from comparison.output.animation import animation_name
+            try:
+                probe_target(args.out / animation_name(scene, spec.engine))
+            except OSError as exc:
+                raise ArgumentError(f"--animate: {exc.filename}: {exc.strerror}") from None
     check_output_size([scene], [spec])
     outcome = run(scene, spec)
     if args.animate:

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from comparison.files import written_privately
 from comparison.histories import resample
 from comparison.metrics import rotation_deg
 
@@ -303,13 +304,21 @@ def write_animation(frames: SectionFrames, path: str | Path, *, fps: int = DEFAU
                                  f"|F|max = {np.max(np.abs(frames.forces[f, k])):6.0f} N")
 
     try:
-        with writer.saving(fig, str(path), dpi):
+        # Drawn privately, then renamed over the target: a link there is replaced, never
+        # followed, and a run stopped mid-drawing leaves the old animation whole.
+        with written_privately(path) as scratch, writer.saving(fig, str(scratch), dpi):
             for f in range(frames.n_frames):
                 draw(f)
                 writer.grab_frame()
     finally:
         plt.close(fig)
     return path
+
+
+def animation_name(scene, engine: str) -> str:
+    """``<bundle>_<ice>mm_<engine>_section.gif`` (``.mp4`` when ffmpeg is on PATH)."""
+    return (f"{scene.bundle}_{float(scene['ice.thickness']) * 1e3:g}mm_{engine}"
+            f"_section{default_suffix()}")
 
 
 def write_run_animation(outcome, out_dir: str | Path, *, fps: int = DEFAULT_FPS) -> Path:
@@ -324,9 +333,7 @@ def write_run_animation(outcome, out_dir: str | Path, *, fps: int = DEFAULT_FPS)
     pathlib.Path
         The file written.
     """
-    scene = outcome.scene
-    name = (f"{scene.bundle}_{float(scene['ice.thickness']) * 1e3:g}mm_{outcome.spec.engine}"
-            f"_section{default_suffix()}")
+    name = animation_name(outcome.scene, outcome.spec.engine)
     traj = outcome.trajectory
     peaks = tuple(float(outcome.metrics.get(key, np.nan))
                   for key in ("time_of_max_spacer_force_s", "time_of_max_rotation_s"))

@@ -403,5 +403,9 @@ def write_study_outputs(study: StudyResult, out: Path, figure: str | None,
     write_study_results_csv(study, out / "results.csv")
     if len(study.specs) > 1:
         write_study_agreement_csv(study, out / "agreement.csv")
+    elif (out / "agreement.csv").is_file():
+        # One method has no agreement: a table left by an earlier sweep into this directory
+        # would read as this one's.
+        (out / "agreement.csv").unlink()
     write_document(out, "report", study_blocks(study, figure, info, figures),
                    "Parameter study: " + " x ".join(a.key for a in study.axes))
