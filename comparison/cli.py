@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import warnings
 
@@ -70,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"spacer-xcheck {args.command}: error: {where}{exc.strerror or exc}\n")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        # A second Ctrl-C ends the process at once, whatever is still being cleaned up.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
         sys.stderr.write("spacer-xcheck: interrupted\n")
         return 130
 

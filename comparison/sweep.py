@@ -215,6 +215,18 @@ def die_with_parent() -> None:
     threading.Thread(target=watch, name="watch-parent", daemon=True).start()
 
 
+def _terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill the pool's worker processes: a sweep stopped by Ctrl-C would otherwise wait in
+    ``shutdown`` (and again at interpreter exit) for every run in flight to finish."""
+    # ``_processes`` (pid -> Process) is private, but the only handle on the workers before
+    # Python 3.14's terminate_workers(); a pool that never started one has None.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
+
+
 def _progress_bar(total: int, progress: bool | None) -> tqdm:
     # Auto mode: a bar only for a person watching a terminal, never in logs or pipes.
     enabled = sys.stderr.isatty() if progress is None else progress
@@ -301,6 +313,10 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
                     except Exception as exc:  # noqa: BLE001 - e.g. a worker process that died
                         record = error_record(futures[future], f"{type(exc).__name__}: {exc}")
                     finish(record)
+            except BaseException:
+                if own:   # Ctrl-C, SIGTERM: stop the runs in flight instead of waiting for them
+                    _terminate_workers(pool)
+                raise
             finally:
                 if own:
                     pool.shutdown(cancel_futures=True)

@@ -197,7 +197,12 @@ def step_loop(solver_class: type, label: str, f, y0: np.ndarray, grid: np.ndarra
     status, message = Status.SUCCESS, "reached t_end"
     steps = 0
     while solver.status == "running":
-        outcome = solver.step()
+        try:
+            outcome = solver.step()
+        except MemoryError as exc:   # e.g. SuperLU's factorisation at a memory limit
+            status = Status.SOLVER_STOPPED
+            message = f"{label} stopped at t = {solver.t:.6g} s: out of memory ({exc})"
+            break
         if solver.status == "failed":
             status, message = Status.SOLVER_STOPPED, f"{label} stopped at t = {solver.t:.6g} s: {outcome}"
             break

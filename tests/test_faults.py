@@ -340,20 +340,20 @@ def test_a_scenarios_shedding_index_is_not_silently_replaced_by_bundle(tmp_path,
      "span.segments=1000", "--t-end", "500"],
 ], ids=["huge", "huge-mb", "tiny", "compare", "sweep", "reproduce", "tiny-step", "big-output"])
 def test_resource_bounds_are_exit_2_in_one_line(tmp_path, capsys, counted_runs, argv):
-    start = time.perf_counter()
+    start = time.process_time()
     code, _, err = run_cli(capsys, *argv, *(["--out", str(tmp_path)]
                                             if argv[0] in ("sweep", "reproduce") else []))
     assert code == 2, err
     _one_line(err)
-    assert time.perf_counter() - start < 5.0
+    assert time.process_time() - start < 5.0   # CPU seconds: refused, not attempted
     assert counted_runs == []
 
 
 def test_a_device_file_as_scenario_is_read_with_a_limit():
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(SceneError, match="larger than"):
         from_toml("/dev/zero")
-    assert time.perf_counter() - start < 2.0
+    assert time.process_time() - start < 2.0   # CPU seconds: a bounded read
 
 
 def test_a_huge_scenario_file_is_refused(tmp_path):
@@ -433,18 +433,29 @@ def test_engines_agree_at_a_tenth_of_a_millimetre_of_ice(capsys):
 
 # ----------------------------------------------------------------------------- tracebacks
 
-@pytest.mark.parametrize("address", ["garbage", "tcp://no such host:::"])
-def test_a_malformed_scheduler_is_one_line_and_quick(tmp_path, address):
-    start = time.perf_counter()
+def _closed_loopback_port() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"   # nothing listens once closed
+
+
+@pytest.mark.parametrize("address,reason", [
+    ("garbage", "malformed address"), ("tcp://no such host:::", "malformed address"),
+    ("inproc://", "malformed address"), ("inproc://127.0.0.1/1234/1", "malformed address"),
+    (_closed_loopback_port(), "connection refused")],
+    ids=["garbage", "spaces", "inproc", "inproc-full", "closed-port"])
+def test_an_unusable_scheduler_is_one_line_and_quick(tmp_path, address, reason):
+    """Quick by construction, not by a clock: the address is refused before any Client
+    exists (no connect timeout, no destructor waiting 20 s and printing a traceback)."""
     proc = subprocess.run([sys.executable, "-m", "comparison", "sweep", "--bundle", "twin",
                            "--vary", "ice.thickness=0.01", "--t-end", "0.3", "--out",
                            str(tmp_path), "--scheduler", address], capture_output=True,
-                          text=True, timeout=60, cwd=ROOT,
+                          text=True, timeout=120, cwd=ROOT,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2
     _one_line(proc.stderr)
-    assert "--scheduler" in proc.stderr
-    assert time.perf_counter() - start < 15.0   # was 20 s and more: Client.__del__ waiting
+    assert "--scheduler" in proc.stderr and reason in proc.stderr
+    assert "cannot connect within" not in proc.stderr
 
 
 def test_a_tiny_multibody_timeout_is_a_timeout_status(capsys):

@@ -192,3 +192,22 @@ def test_the_other_studies_refuse_the_bounds_before_their_first_run(tmp_path, co
     with pytest.raises(ValueError, match="workers"):
         run_stability("twin", t_end=0.3, store=store, workers=0, progress=False)
     assert counted_runs == []
+
+
+def test_a_span_run_at_a_memory_limit_is_a_failed_status_not_a_traceback(capsys, monkeypatch):
+    """SuperLU failing to allocate (as at a memory limit; here made to fail) stops the run
+    with a status naming it; the CLI exits 3 with one line."""
+    import scipy.integrate._ivp.radau as radau
+
+    def no_memory(*args, **kwargs):
+        raise MemoryError("SuperLU: not enough memory")
+
+    monkeypatch.setattr(radau, "splu", no_memory)
+    code, out, err = run_cli(capsys, "simulate", "--bundle", "twin", "--set",
+                             "model.formulation=span", "--set", "span.segments=8",
+                             "--t-end", "0.05")
+    assert code == 3, err
+    assert "Traceback" not in err and "out of memory" in err and err.count("\n") == 1
+    run = simulate(bundle="twin", changes={"model.formulation": "span", "span.segments": 8},
+                   t_end=0.05)
+    assert run.status == "solver_stopped" and "out of memory" in run.message

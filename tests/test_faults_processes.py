@@ -75,3 +75,46 @@ def test_no_worker_outlives_its_parent(tmp_path, sig):
         for w in workers:
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+def _stderr_line_with(proc, text: str) -> str:
+    """Read the subprocess's stderr line by line until one contains ``text`` (the event)."""
+    for line in iter(proc.stderr.readline, b""):
+        if text.encode() in line:
+            return line.decode()
+    raise AssertionError(f"stderr ended without {text!r}")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
+    """Ctrl-C at a terminal reaches the whole process group; the second one must end it all."""
+    proc = subprocess.Popen([sys.executable, "-m", "comparison", "adequacy", "--bundles", "twin",
+                             "--thicknesses", "20,30", "--span-t-end", "20", "--workers", "2",
+                             "--no-progress", "--out", str(tmp_path)],
+                            cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    workers: list[int] = []
+    try:
+        while len(workers) < 2:   # the event: both workers exist
+            assert proc.poll() is None, proc.stderr.read()
+            workers = _children(proc.pid)
+            time.sleep(0.05)
+        time.sleep(0.5)   # both busy in a run
+        os.killpg(proc.pid, signal.SIGINT)
+        _stderr_line_with(proc, "interrupted")
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=120) != 0   # a hang guard, not a time bound: it exits
+        for _ in range(100):
+            if not any(_alive(w) for w in workers):
+                break
+            time.sleep(0.1)
+        assert [w for w in workers if _alive(w)] == []
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
