@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -77,20 +78,22 @@ def test_no_worker_outlives_its_parent(tmp_path, sig):
                 os.kill(w, signal.SIGKILL)
 
 
-def _stderr_line_with(proc, text: str) -> str:
+def _stderr_line_with(proc, text: str, found: list) -> None:
     """Read the subprocess's stderr line by line until one contains ``text`` (the event)."""
     for line in iter(proc.stderr.readline, b""):
         if text.encode() in line:
-            return line.decode()
-    raise AssertionError(f"stderr ended without {text!r}")
+            found.append(line.decode())
+            return
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
 def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
-    """Ctrl-C at a terminal reaches the whole process group; the second one must end it all."""
+    """Ctrl-C at a terminal reaches the whole process group; the runs in flight (span runs to
+    600 s: minutes each) must not hold the process, and the second Ctrl-C must end it."""
     proc = subprocess.Popen([sys.executable, "-m", "comparison", "adequacy", "--bundles", "twin",
-                             "--thicknesses", "20,30", "--span-t-end", "20", "--workers", "2",
-                             "--no-progress", "--out", str(tmp_path)],
+                             "--thicknesses", "10,20,30", "--span-t-end", "600",
+                             "--lumped-t-end", "600", "--workers", "2", "--no-progress",
+                             "--out", str(tmp_path)],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             start_new_session=True)
@@ -100,12 +103,17 @@ def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
             assert proc.poll() is None, proc.stderr.read()
             workers = _children(proc.pid)
             time.sleep(0.05)
-        time.sleep(0.5)   # both busy in a run
+        time.sleep(1.0)   # both busy in a run
         os.killpg(proc.pid, signal.SIGINT)
-        _stderr_line_with(proc, "interrupted")
+        found: list = []
+        reader = threading.Thread(target=_stderr_line_with, args=(proc, "interrupted", found),
+                                  daemon=True)
+        reader.start()
+        reader.join(timeout=10)   # the fixed CLI says it at once; the old one only at its end
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGINT)
-        assert proc.wait(timeout=120) != 0   # a hang guard, not a time bound: it exits
+        proc.wait(timeout=120)   # a hang guard, not a time bound: it must exit at all
+        assert proc.returncode != 0
         for _ in range(100):
             if not any(_alive(w) for w in workers):
                 break

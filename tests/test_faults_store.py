@@ -185,3 +185,18 @@ def test_a_read_only_store_is_found_before_the_first_run(tmp_path, counted_runs)
     finally:
         store.root.chmod(0o700)
     assert counted_runs == []
+
+
+def test_a_store_under_a_file_is_found_before_the_first_run(tmp_path, capsys, counted_runs):
+    """A store that cannot be created (root writes anywhere, but not under a file)."""
+    from tests.conftest import run_cli
+
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with pytest.raises(ValueError, match="cannot write"):
+        run_sweep(_tasks(), Store(blocker / "store"), workers=1, progress=False)
+    code, _, err = run_cli(capsys, "readings", "--bundles", "twin", "--thicknesses", "10",
+                           "--t-end", "0.1", "--workers", "1", "--no-progress",
+                           "--out", str(tmp_path / "o"), "--store", str(blocker / "store"))
+    assert code == 2 and "--store" in err and ".tmp" not in err and "Traceback" not in err
+    assert counted_runs == []
