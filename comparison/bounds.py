@@ -128,9 +128,11 @@ def output_values(scene: Mapping[str, Any], t_end: float) -> float:
     return samples * (4 * n * nodes + stations * n * (n - 1) // 2 + 1)
 
 
-def check_output_size(scenes: Iterable[Mapping[str, Any]], specs: Iterable) -> None:
+def check_output_size(scenes: Iterable[Mapping[str, Any]], specs: Iterable,
+                      name: str = "t_end") -> None:
     """Raise ArgumentError if a run of these scenes and specs would exceed
-    :data:`MAX_OUTPUT_VALUES` (a time history too large for memory)."""
+    :data:`MAX_OUTPUT_VALUES` (a time history too large for memory); ``name`` is the end
+    time's argument in the message (``span_t_end`` of the adequacy study)."""
     scenes = list(scenes)
     for spec in specs:
         t_end = spec.settings.get("t_end", DEFAULT_T_END_S)
@@ -140,10 +142,10 @@ def check_output_size(scenes: Iterable[Mapping[str, Any]], specs: Iterable) -> N
                 formulation = scene["model.formulation"]
                 bundle = scene.bundle if hasattr(scene, "bundle") else scene["bundle"]
                 raise ArgumentError(
-                    f"{spec.label} setting {named('t_end')} = {t_end:g} s: a {bundle} "
+                    f"{spec.label} setting {named(name)} = {t_end:g} s: a {bundle} "
                     f"run of the {formulation} formulation would record "
                     f"{size:.3g} values (samples x channels), more than "
-                    f"{MAX_OUTPUT_VALUES:.0e}; shorten t_end or use fewer span.segments")
+                    f"{MAX_OUTPUT_VALUES:.0e}; shorten {name} or use fewer span.segments")
 
 
 def check_run(scene: Mapping[str, Any], spec) -> None:

@@ -68,5 +68,6 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys, monke
     code, out, err = run_cli(capsys, *command, "--out", str(tmp_path), "--scheduler",
                           "tcp://127.0.0.1:9")
     assert code == 2
-    assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:9': cannot connect" in err
+    # Nothing listens on the discard port of the loopback: refused at once, before Dask.
+    assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:9': nothing listens" in err
     assert list(tmp_path.glob("store/*.json")) == []

@@ -88,11 +88,12 @@ def _stderr_line_with(proc, text: str, found: list) -> None:
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
 def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
-    """Ctrl-C at a terminal reaches the whole process group; the runs in flight (span runs to
-    600 s: minutes each) must not hold the process, and the second Ctrl-C must end it."""
+    """SIGINT to the main process (as ``kill -INT``; the workers keep running their span runs
+    of minutes each): the runs in flight must not hold the process, and a second SIGINT must
+    end it (it used to print "interrupted" and then wait for the workers at exit)."""
     proc = subprocess.Popen([sys.executable, "-m", "comparison", "adequacy", "--bundles", "twin",
-                             "--thicknesses", "10,20,30", "--span-t-end", "600",
-                             "--lumped-t-end", "600", "--workers", "2", "--no-progress",
+                             "--thicknesses", "10,20,30", "--span-t-end", "250",
+                             "--lumped-t-end", "250", "--workers", "2", "--no-progress",
                              "--out", str(tmp_path)],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -104,14 +105,14 @@ def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
             workers = _children(proc.pid)
             time.sleep(0.05)
         time.sleep(1.0)   # both busy in a run
-        os.killpg(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, signal.SIGINT)
         found: list = []
         reader = threading.Thread(target=_stderr_line_with, args=(proc, "interrupted", found),
                                   daemon=True)
         reader.start()
         reader.join(timeout=10)   # the fixed CLI says it at once; the old one only at its end
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
+            os.kill(proc.pid, signal.SIGINT)
         proc.wait(timeout=120)   # a hang guard, not a time bound: it must exit at all
         assert proc.returncode != 0
         for _ in range(100):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 from comparison.agreement import ADEQUACY_TOLERANCES, Tolerances
-from comparison.bounds import check_t_end, named
+from comparison.bounds import check_output_size, check_t_end, named
 from comparison.engines import ENGINES, MethodSpec
 from comparison.formulation_agreement import FormulationPair, compare_formulations
 from comparison.store import RunRecord, Store
@@ -201,6 +201,8 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
                 if n == check_segments and t not in checks:
                     continue
                 scene = variant.scene(b, t, n)
+                # Named by this study's own argument (run_sweep would say t_end).
+                check_output_size([scene], [spec], "lumped_t_end" if n == 0 else "span_t_end")
                 jobs.append((variant.name, b, t, n))
                 tasks += plan([scene], [spec])
     sweep = run_sweep(tasks, store, workers=workers, progress=progress)
