@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from comparison.bounds import check_output_size
 from comparison.commands.common import (add_method_arguments, add_scene_arguments,
