@@ -23,6 +23,7 @@ multibody engine runs.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass, field
@@ -30,7 +31,9 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
+from comparison.bounds import check_run, named
 from comparison.errors import EngineError
+from comparison.files import probe_target, written_privately
 from comparison.formulations import formulation_of, get_formulation
 from reference.common import check_choice, check_positive
 from reference.result import STATS_KEYS, MethodInfo, Setting, StaticResult, StaticSolveError, Trajectory
@@ -386,7 +389,7 @@ def check_spec(spec: MethodSpec) -> None:
     check_choice(f"{spec.engine} method", spec.method, tuple(eng.methods), error=EngineError)
     for name, value in spec.settings.items():
         setting = eng.setting(name)
-        where = f"{spec.label} setting {name}"
+        where = f"{spec.label} setting {named(name)}"
         if setting.type is float:
             check_positive(where, value, error=EngineError)
         elif setting.choices:
@@ -423,6 +426,7 @@ def run(scene: Scene, spec: MethodSpec, *, system: Any | None = None,
     check_spec(spec)
     formulation = get_formulation(formulation_of(scene))
     check_formulation(spec, formulation.name)
+    check_run(scene, spec)
     implementation = engine_of(spec.engine).implementation(formulation.name)
     extra = {}
     if model is not None:
@@ -431,7 +435,17 @@ def run(scene: Scene, spec: MethodSpec, *, system: Any | None = None,
                               "Exudyn model, run it with engine 'multibody'")
         system, extra = model.system, {"model": model}
     system = system if system is not None else formulation.build(scene)
-    trajectory = implementation.run(system, spec.method, {**spec.settings, **extra})
+    target = spec.settings.get("solution_file")
+    if target is None:
+        trajectory = implementation.run(system, spec.method, {**spec.settings, **extra})
+    else:
+        probe_target(target)   # a directory or an unwritable place: before the run
+        # Exudyn writes privately, the file then replaces the target (never through a link).
+        with written_privately(target) as scratch:
+            trajectory = implementation.run(system, spec.method,
+                                            {**spec.settings, **extra, "solution_file": scratch})
+        trajectory = dataclasses.replace(
+            trajectory, settings={**trajectory.settings, "solution_file": str(target)})
     if trajectory.status.ok:
         static = implementation.static(system, trajectory, **extra)
     else:

@@ -8,12 +8,14 @@ of the directory.  :func:`remove_abandoned_temporaries` tidies up after killed w
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import io
 import json
 import os
 import re
 import socket
+import stat
 import tempfile
 import time
 from contextlib import contextmanager
@@ -28,7 +30,7 @@ _TMP_SUFFIX = ".tmp"
 _TMP_NAME = re.compile(r"\.(?P<target>.+)~(?P<host>[^~/]+)~(?P<pid>[0-9]+)~[A-Za-z0-9_]+\.tmp")
 """The exact shape of :func:`write_atomic`'s temporary names: ``.<target>~<host>~<pid>~<random>.tmp``
 (the random part is :func:`tempfile.mkstemp`'s)."""
-OUTPUT_TARGETS = r"[\w.-]+\.(csv|md|html|png|svg|pdf|json|txt)"
+OUTPUT_TARGETS = r"[\w.-]+\.(csv|md|html|png|svg|pdf|json|txt|gif|mp4)"
 """Names of the files the commands write into ``--out`` (tables, reports, figures)."""
 
 
@@ -148,6 +150,59 @@ def remove_abandoned_temporaries(directory: Path, targets: str) -> int:
     return removed
 
 
+@contextmanager
+def written_privately(path: Path) -> Iterator[Path]:
+    """A scratch file for a writer that takes a file name (Pillow, ffmpeg, Exudyn), then the
+    result replaces ``path`` atomically.
+
+    The writer writes into a private temporary directory (same file name, so a writer that
+    reads the format from the suffix sees it); on leaving the block normally the bytes go to
+    ``path`` through :func:`write_atomic`: a link at ``path`` is replaced, never followed, and a
+    writer stopped halfway (an exception, a Ctrl-C) leaves the old file whole.
+
+    Yields
+    ------
+    pathlib.Path
+        Where the writer writes.
+    """
+    path = Path(path)
+    with tempfile.TemporaryDirectory(prefix="spacer-xcheck-") as scratch:
+        scratch_path = Path(scratch) / path.name
+        yield scratch_path
+        if scratch_path.exists():
+            write_atomic(path, scratch_path.read_bytes())
+
+
+def probe_target(path: Path) -> None:
+    """Check that ``path`` can be (re)written by :func:`write_atomic`: its directory is created
+    and writable, and ``path`` is not a directory (a link or a file there is replaced).
+
+    Raises
+    ------
+    OSError
+        With ``filename`` set to ``path`` and ``strerror`` saying why.
+    """
+    path = Path(path)
+    if path.is_dir() and not path.is_symlink():
+        raise OSError(errno.EISDIR, "is a directory, so the file cannot be written there",
+                      str(path))
+    try:
+        probe_writable(path.parent)
+    except OSError as exc:
+        raise OSError(exc.errno, f"its directory cannot be written ({exc.strerror})",
+                      str(path)) from None
+
+
+def probe_outputs(directory: Path, targets: str) -> None:
+    """Raise OSError naming the first entry of ``directory`` whose name is an output name
+    (matching ``targets``) but which is a directory: no output could replace it."""
+    target = re.compile(targets)
+    for entry in sorted(Path(directory).iterdir()):
+        if target.fullmatch(entry.name) and entry.is_dir() and not entry.is_symlink():
+            raise OSError(errno.EISDIR, "is a directory where an output file goes; move it away",
+                          str(entry))
+
+
 def probe_writable(directory: Path) -> None:
     """Create ``directory`` (and parents) and check that a file can be written in it.
 
@@ -169,3 +224,39 @@ def probe_writable(directory: Path) -> None:
         if isinstance(exc, FileExistsError) or (directory.exists() and not directory.is_dir()):
             reason = "exists and is not a directory"
         raise OSError(exc.errno, reason, str(directory)) from None
+
+
+def read_limited(path: Path, limit: int) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, never blocking or unbounded.
+
+    A link is followed and what it points to is checked: a FIFO (which would block), a device
+    (``/dev/zero`` never ends), a directory, or a file larger than ``limit`` is refused unread.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    OSError
+        With ``strerror`` saying why (not a regular file, too large, unreadable) and
+        ``filename`` set to ``path``.
+    """
+    st = os.stat(path)
+    _check_regular(st, path, limit)
+    # O_NONBLOCK: a FIFO put there since the stat opens at once (and is then refused).
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        _check_regular(os.fstat(fd), path, limit)
+        with os.fdopen(os.dup(fd), "rb") as f:
+            data = f.read(limit + 1)
+    finally:
+        os.close(fd)
+    if len(data) > limit:   # grew since the stat
+        raise OSError(errno.EFBIG, f"is larger than {limit} bytes", str(path))
+    return data
+
+
+def _check_regular(st: os.stat_result, path: Path, limit: int) -> None:
+    if not stat.S_ISREG(st.st_mode):
+        raise OSError(errno.EINVAL, "is not a regular file", str(path))
+    if st.st_size > limit:
+        raise OSError(errno.EFBIG, f"is larger than {limit} bytes", str(path))

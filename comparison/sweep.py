@@ -53,7 +53,9 @@ from typing import Callable, Iterable, Iterator, Sequence
 
 from tqdm import tqdm
 
-from comparison.engines import MethodSpec, run
+from comparison.bounds import check_runs, check_workers
+from comparison.engines import MethodSpec, check_spec, run
+from comparison.files import digest
 from comparison.formulations import DEFAULT_FORMULATION, formulation_of, get_formulation
 from comparison.store import (RunRecord, Store, code_version, package_versions,
                               record_from_outcome, run_key, warn_rejected)
@@ -115,6 +117,17 @@ class SweepResult:
 def plan(scenes: Iterable[Scene], specs: Sequence[MethodSpec]) -> list[Task]:
     """Every scene with every spec (scene-major order), each with its store key."""
     return [Task(scene.to_dict(), spec, run_key(scene, spec)) for scene in scenes for spec in specs]
+
+
+def check_batch(tasks: Sequence[Task], workers: int | None = None) -> None:
+    """Raise ArgumentError (a ValueError) for a batch one of whose runs breaks a bound or a
+    rule of its method, or for a bad worker count: the whole batch is refused before its first
+    run (:mod:`comparison.bounds`, the CLI's own checks), never run into a MemoryError."""
+    check_workers(workers)
+    for spec in {digest([t.spec.engine, t.spec.method, t.spec.settings]): t.spec
+                 for t in tasks}.values():
+        check_spec(spec)
+    check_runs((t.scene_dict, t.spec) for t in {t.key: t for t in tasks}.values())
 
 
 def run_task(task: Task) -> RunRecord:
@@ -202,6 +215,18 @@ def die_with_parent() -> None:
     threading.Thread(target=watch, name="watch-parent", daemon=True).start()
 
 
+def _terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill the pool's worker processes: a sweep stopped by Ctrl-C would otherwise wait in
+    ``shutdown`` (and again at interpreter exit) for every run in flight to finish."""
+    # ``_processes`` (pid -> Process) is private, but the only handle on the workers before
+    # Python 3.14's terminate_workers(); a pool that never started one has None.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
+
+
 def _progress_bar(total: int, progress: bool | None) -> tqdm:
     # Auto mode: a bar only for a person watching a terminal, never in logs or pipes.
     enabled = sys.stderr.isatty() if progress is None else progress
@@ -235,6 +260,7 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
     SweepResult
     """
     start = time.perf_counter()
+    check_batch(tasks, workers)
     if executor is None:
         executor = _DEFAULT_EXECUTOR.get()
     store.clean_temporaries()
@@ -253,6 +279,8 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
         else:
             pending[task.key] = task
     n_cached = len(found)
+    if pending:
+        store.check_writable(pending)
 
     def finish(record: RunRecord) -> None:
         if record.status != "error" and record.code_version != code_version():
@@ -285,6 +313,10 @@ def run_sweep(tasks: Sequence[Task], store: Store, *, executor: Executor | None 
                     except Exception as exc:  # noqa: BLE001 - e.g. a worker process that died
                         record = error_record(futures[future], f"{type(exc).__name__}: {exc}")
                     finish(record)
+            except BaseException:
+                if own:   # Ctrl-C, SIGTERM: stop the runs in flight instead of waiting for them
+                    _terminate_workers(pool)
+                raise
             finally:
                 if own:
                     pool.shutdown(cancel_futures=True)

@@ -454,11 +454,21 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-@pytest.mark.parametrize("address", ["garbage", "tcp://no such host:::"])
-def test_a_malformed_scheduler_is_one_line_and_quick(tmp_path, address):
-    # Quick = refused before a Client exists: a Client whose constructor fails on a malformed
-    # address is left half-built and its __del__ waited 20 s at exit, then printed a traceback.
-    # Counting Clients checks that without timing anything.
+def _closed_loopback_port() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"   # nothing listens once closed
+
+
+@pytest.mark.parametrize("address,reason", [
+    ("garbage", "malformed address"), ("tcp://no such host:::", "malformed address"),
+    ("inproc://", "malformed address"), ("inproc://127.0.0.1/1234/1", "malformed address"),
+    (_closed_loopback_port(), "connection refused")],
+    ids=["garbage", "spaces", "inproc", "inproc-full", "closed-port"])
+def test_an_unusable_scheduler_is_one_line_and_quick(tmp_path, address, reason):
+    """Quick by construction, not by a clock: the address is refused before any Client
+    exists (no connect timeout, no destructor waiting 20 s and printing a traceback); counting
+    the Clients constructed checks that without timing anything."""
     proc = subprocess.run([sys.executable, "-c", COUNTED_CLIENTS, "sweep", "--bundle", "twin",
                            "--vary", "ice.thickness=0.01", "--t-end", "0.3", "--out",
                            str(tmp_path), "--scheduler", address], capture_output=True,
@@ -467,7 +477,8 @@ def test_a_malformed_scheduler_is_one_line_and_quick(tmp_path, address):
     assert proc.returncode == 2
     assert "a dask Client was constructed" not in proc.stderr
     _one_line(proc.stderr)
-    assert "--scheduler" in proc.stderr
+    assert "--scheduler" in proc.stderr and reason in proc.stderr
+    assert "cannot connect within" not in proc.stderr
 
 
 def test_a_tiny_multibody_timeout_is_a_timeout_status(capsys):

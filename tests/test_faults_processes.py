@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -129,6 +130,57 @@ def test_no_worker_outlives_its_parent(tmp_path, sig):
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait()
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+
+
+def _stderr_line_with(proc, text: str, found: list) -> None:
+    """Read the subprocess's stderr line by line until one contains ``text`` (the event)."""
+    for line in iter(proc.stderr.readline, b""):
+        if text.encode() in line:
+            found.append(line.decode())
+            return
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
+    """SIGINT to the main process (as ``kill -INT``; the workers keep running their span runs
+    of minutes each): the runs in flight must not hold the process, and a second SIGINT must
+    end it (it used to print "interrupted" and then wait for the workers at exit)."""
+    proc = subprocess.Popen([sys.executable, "-m", "comparison", "adequacy", "--bundles", "twin",
+                             "--thicknesses", "10,20,30", "--span-t-end", "250",
+                             "--lumped-t-end", "250", "--workers", "2", "--no-progress",
+                             "--out", str(tmp_path)],
+                            cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    workers: list[int] = []
+    try:
+        while len(workers) < 2:   # the event: both workers exist
+            assert proc.poll() is None, proc.stderr.read()
+            workers = _children(proc.pid)
+            time.sleep(0.05)
+        time.sleep(1.0)   # both busy in a run
+        os.kill(proc.pid, signal.SIGINT)
+        found: list = []
+        reader = threading.Thread(target=_stderr_line_with, args=(proc, "interrupted", found),
+                                  daemon=True)
+        reader.start()
+        reader.join(timeout=10)   # the fixed CLI says it at once; the old one only at its end
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+        proc.wait(timeout=120)   # a hang guard, not a time bound: it must exit at all
+        assert proc.returncode != 0
+        for _ in range(100):
+            if not any(_alive(w) for w in workers):
+                break
+            time.sleep(0.1)
+        assert [w for w in workers if _alive(w)] == []
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
         for w in workers:
             if _alive(w):

@@ -15,25 +15,33 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Iterator
 
+from comparison import bounds
 from comparison.agreement import Tolerances
+from comparison.bounds import check_run_bounds
 from comparison.engines import (COMPARED_ENGINES, ENGINES, MethodSpec, check_formulation,
                                 check_spec, default_specs, parse_method)
 from comparison.errors import ArgumentError
-from comparison.files import OUTPUT_TARGETS, probe_writable, remove_abandoned_temporaries
+from comparison.files import (OUTPUT_TARGETS, probe_outputs, probe_writable,
+                              remove_abandoned_temporaries)
 from reference.common import check_positive
-from reference.sampling import COARSE_SAMPLE_S, FINE_SAMPLE_S, IMPACT_WINDOW_S
+from reference.conductors import CATALOGUE_KEYS
+from reference.parameters import BARE_STATE_KEYS
 from reference.scene import (BUNDLES, Scene, from_mapping, ice_thickness_from_mm, parse_value,
                              preset, read_toml)
 
-T_END_RANGE_S = (1e-3, 600.0)
-"""Accepted end times [s]: from a millisecond (the impact itself takes 15-55 ms) to ten minutes
-(the cable modes, 0.1-0.4 Hz, have decayed long before; longer is a typo for a smaller number)."""
-MAX_FIXED_STEPS = 1e8
-"""Most steps a fixed-step run may take (t_end / step): about a minute per 10^6 steps of the
-slower engine, so beyond this a run would not end in any reasonable time."""
-MAX_OUTPUT_VALUES = 5e7
-"""Largest history a run may produce [samples x channels]: 400 MB of float64 per run, held in
-memory by the engine and again by the comparison."""
+def nonempty_path(text: str) -> Path:
+    """argparse type of a path flag: an empty string is an error, never the current directory."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty (give a path)")
+    return Path(text)
+
+
+def nonempty(text: str) -> str:
+    """argparse type of an address or selection flag: an empty string is an error, never the
+    default it would otherwise fall back to."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return text
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser, *, ice_required: bool = False) -> None:
@@ -41,9 +49,41 @@ def add_scene_arguments(parser: argparse.ArgumentParser, *, ice_required: bool =
     g = parser.add_argument_group("scene")
     g.add_argument("--bundle", choices=tuple(BUNDLES), help="bundle preset (docs/model.md §9)")
     g.add_argument("--ice-mm", type=float, metavar="B", help="radial ice thickness [mm]")
-    g.add_argument("--scenario", metavar="FILE.toml", help="scenario file; flags override it")
+    g.add_argument("--scenario", metavar="FILE.toml", type=nonempty_path,
+                   help="scenario file; flags override it")
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key, e.g. --set spacer.damping_ratio=0.1 (repeatable)")
+
+
+def explicit_keys(args: argparse.Namespace) -> dict[str, str]:
+    """Scene keys the user gave explicitly -> where (``--set``, ``--ice-mm`` or the scenario
+    file): a later change that would silently drop one of them (another conductor, bundle or
+    bare-state key) is a contradiction to report, naming both."""
+    where: dict[str, str] = {}
+    if args.scenario:
+        for table, entries in read_toml(args.scenario).items():
+            if isinstance(entries, dict):
+                for key in entries:
+                    where[f"{table}.{key}"] = f"the scenario {str(args.scenario)!r}"
+    for item in args.set:
+        where[item.partition("=")[0].strip()] = "--set"
+    if getattr(args, "ice_mm", None) is not None:
+        where["ice.thickness"] = "--ice-mm"
+    return where
+
+
+def check_no_dropped_keys(change: str, key: str, explicit: dict[str, str]) -> None:
+    """Raise ArgumentError if changing ``key`` (by ``change``, e.g. ``--vary bundle``) would
+    replace a key the user gave explicitly: the bundle resets the shedding subconductor, the
+    conductor name its catalogue values, one bare-state key the others."""
+    dropped = {"bundle": ("ice.shedding_subconductor",),
+               "conductor.name": CATALOGUE_KEYS}.get(key, ())
+    if key in BARE_STATE_KEYS:
+        dropped = tuple(k for k in BARE_STATE_KEYS if k != key)
+    clash = [k for k in dropped if k in explicit and explicit.get(key) != explicit[k]]
+    if clash:
+        raise ArgumentError(f"{change}: {clash[0]} is given by {explicit[clash[0]]}, and "
+                            f"changing {key} would silently replace it; drop one of them")
 
 
 def scene_from_args(args: argparse.Namespace) -> Scene:
@@ -72,6 +112,9 @@ def scene_from_args(args: argparse.Namespace) -> Scene:
         scene = preset(args.bundle)
     else:
         raise ArgumentError("--bundle: missing; give --bundle {twin,triple,quad} or --scenario FILE")
+    if any(item.partition("=")[0].strip() == "conductor.name" for item in args.set):
+        scenario = {k: v for k, v in explicit_keys(args).items() if v != "--set"}
+        check_no_dropped_keys("--set conductor.name", "conductor.name", scenario)
     changes = {}
     if args.ice_mm is not None:
         changes["ice.thickness"] = ice_thickness_from_mm(args.ice_mm)
@@ -81,10 +124,6 @@ def scene_from_args(args: argparse.Namespace) -> Scene:
             raise ArgumentError(f"--set {item!r}: must be KEY=VALUE, e.g. ice.density=917")
         changes[key.strip()] = parse_value(key.strip(), text)
     return scene.with_(changes)
-
-
-_SHARED_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout")
-"""Settings with their own flag in every engine (the first group of --help)."""
 
 
 def _engine_flags() -> dict[str, tuple[str, ...]]:
@@ -149,67 +188,12 @@ def spec_from_args(args: argparse.Namespace, formulation: str = "lumped") -> Met
             raise ArgumentError(f"--{name.replace('_', '-')} = {value!r}: not an option of the "
                                 f"{engine.name} engine")
         settings[name] = value
-    check_positive_flags(settings, _SHARED_SETTINGS)
     spec = MethodSpec(engine.name, args.method or engine.default_for(formulation), settings)
     check_spec(spec)
     # The formulation first: its refusal names the methods that formulation takes.
     check_formulation(spec, formulation)
     check_run_bounds(spec)
     return spec
-
-
-def check_run_bounds(spec: MethodSpec, where: str = "") -> None:
-    """Raise ArgumentError for a setting the method cannot use or a run beyond the bounds.
-
-    A ``step`` for an adaptive method (one engine refuses it mid-sweep, the other ignores it),
-    a ``t_end`` outside :data:`T_END_RANGE_S`, more than :data:`MAX_FIXED_STEPS` fixed steps.
-    """
-    label = where or spec.label
-    info = ENGINES[spec.engine].methods[spec.method]
-    step, t_end = spec.settings.get("step"), spec.settings.get("t_end")
-    if step is not None and not info.fixed_step:
-        fixed = [m for m, i in ENGINES[spec.engine].methods.items() if i.fixed_step]
-        raise ArgumentError(f"{label}: step = {step!r}: {spec.method} is adaptive (use rtol/atol); "
-                            f"step is for the fixed-step methods {', '.join(fixed)}")
-    if t_end is not None:
-        check_t_end(t_end, label)
-    if step is not None and t_end is not None and t_end / step > MAX_FIXED_STEPS:
-        raise ArgumentError(f"{label}: step = {step!r} s: {t_end:g} s would take "
-                            f"{t_end / step:.3g} steps, more than {MAX_FIXED_STEPS:.0e}; use a "
-                            "larger step or a shorter --t-end")
-
-
-def check_t_end(t_end: float, where: str = "") -> None:
-    """Raise ArgumentError unless ``t_end`` lies in :data:`T_END_RANGE_S` [s]."""
-    low, high = T_END_RANGE_S
-    if not low <= t_end <= high:
-        raise ArgumentError(f"--t-end = {t_end!r}: must be in [{low:g}, {high:g}] s"
-                            + (f" ({where})" if where else ""))
-
-
-def output_values(scene: Scene, t_end: float) -> float:
-    """Samples x channels of one run's histories (positions, velocities, member forces)."""
-    samples = min(t_end, IMPACT_WINDOW_S) / FINE_SAMPLE_S
-    samples += max(t_end - IMPACT_WINDOW_S, 0.0) / COARSE_SAMPLE_S + 1
-    n = scene.n
-    nodes, stations = 1, 1
-    if scene["model.formulation"] == "span":
-        nodes, stations = scene["span.segments"] - 1, len(scene["spacer.positions"])
-    return samples * (4 * n * nodes + stations * n * (n - 1) // 2 + 1)
-
-
-def check_output_size(scenes, specs, default_t_end: float = 60.0) -> None:
-    """Raise ArgumentError if a run of these scenes and specs would exceed
-    :data:`MAX_OUTPUT_VALUES` (a time history too large for memory)."""
-    for spec in specs:
-        t_end = spec.settings.get("t_end", default_t_end)
-        for scene in scenes:
-            size = output_values(scene, t_end)
-            if size > MAX_OUTPUT_VALUES:
-                raise ArgumentError(
-                    f"--t-end = {t_end:g} s: a {scene.bundle} run of the "
-                    f"{scene['model.formulation']} formulation would record {size:.3g} values (samples x channels), more than "
-                    f"{MAX_OUTPUT_VALUES:.0e}; shorten --t-end or use fewer span.segments")
 
 
 def prepare_outputs(out: Path, store: Path | None = None) -> None:
@@ -229,6 +213,11 @@ def prepare_outputs(out: Path, store: Path | None = None) -> None:
         except OSError as exc:
             raise ArgumentError(f"{flag} {str(directory)!r}: cannot write there "
                                 f"({exc.strerror})") from None
+    try:
+        probe_outputs(out, OUTPUT_TARGETS)
+    except OSError as exc:
+        raise ArgumentError(f"--out {str(out)!r}: {Path(exc.filename).name} {exc.strerror}"
+                            ) from None
     remove_abandoned_temporaries(out, OUTPUT_TARGETS)
 
 
@@ -273,19 +262,35 @@ def add_spec_arguments(parser: argparse.ArgumentParser, *, t_end_help: str) -> N
                              "'timeout' and the command exits 3 (default: none)")
 
 
+def check_distinct_methods(texts: list[str]) -> None:
+    """Raise ArgumentError naming both if two ``--method`` texts name one run: the same engine,
+    method (in any case; a bare engine is its default method) and settings."""
+    seen: dict[tuple, str] = {}
+    for text in texts:
+        head, *items = text.split(",")
+        engine, method = parse_method(head.strip())
+        method = (method or ENGINES[engine].default_method).casefold()
+        key = (engine, method, tuple(sorted(i.replace(" ", "") for i in items)))
+        if key in seen:
+            raise ArgumentError(f"--method {seen[key]!r} and --method {text!r}: the same run "
+                                "twice; give each method once")
+        seen[key] = text
+
+
 def specs_from_args(args) -> list[MethodSpec]:
     """Every --method (default both engines' defaults), with --t-end and --timeout applied.
 
     Used by every sweep-type command whose runs are ``--method`` specs.
     """
+    check_distinct_methods(args.method)
     specs = [parse_spec(t) for t in args.method] or default_specs()
-    check_positive_flags(args, ("t_end", "timeout"))
     for name in ("t_end", "timeout"):
         value = getattr(args, name)
         if value is None:
             continue
         specs = [MethodSpec(s.engine, s.method, {**s.settings, name: value}) for s in specs]
     for spec in specs:
+        check_spec(spec)
         check_run_bounds(spec)
     return specs
 
@@ -326,8 +331,10 @@ def tolerances_from_args(args: argparse.Namespace) -> Tolerances:
 
 def add_output_arguments(parser: argparse.ArgumentParser) -> None:
     """--out DIR and --store DIR."""
-    parser.add_argument("--out", default="out", type=Path, help="output directory (default out/)")
-    parser.add_argument("--store", type=Path, help="run store directory (default OUT/store)")
+    parser.add_argument("--out", default="out", type=nonempty_path,
+                        help="output directory (default out/)")
+    parser.add_argument("--store", type=nonempty_path,
+                        help="run store directory (default OUT/store)")
 
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
@@ -335,18 +342,15 @@ def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
     Dask cluster instead of local processes (checked by :func:`check_workers`)."""
     parser.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
+    parser.add_argument("--scheduler", metavar="ADDRESS", type=nonempty,
                         help="Dask scheduler, e.g. tcp://10.0.0.5:8786: runs go to its workers, "
                              "the store stays here (needs the cluster extra)")
 
 
 def check_workers(args: argparse.Namespace) -> None:
-    """--workers must be >= 1, and means nothing on a cluster (its workers are its own)."""
-    if args.workers is not None and args.workers < 1:
-        raise ArgumentError(f"--workers = {args.workers}: must be >= 1")
-    if args.workers is not None and args.scheduler:
-        raise ArgumentError(f"--workers = {args.workers}: not used with --scheduler (the "
-                            "cluster's workers run the sweep); drop one of them")
+    """--workers in [1, MAX_WORKERS], and not beside --scheduler (the library's own check,
+    :func:`comparison.bounds.check_workers`)."""
+    bounds.check_workers(args.workers, args.scheduler)
 
 
 @contextlib.contextmanager
@@ -392,10 +396,11 @@ def bundle_list(text: str) -> list[str]:
     return values
 
 
-def thickness_list(text: str) -> list[float]:
-    """``--thicknesses 10,30`` [mm]: distinct numbers in [0, 200]."""
-    values = _csv_list(text, "thicknesses", float)
+def thickness_list(text: str, what: str = "thicknesses") -> list[float]:
+    """``--thicknesses 10,30`` [mm]: distinct numbers in [0, 200]; ``what`` is the flag's name
+    in the messages (``check-thicknesses``)."""
+    values = _csv_list(text, what, float)
     for v in values:
         if not (math.isfinite(v) and 0 <= v <= 200):
-            raise ArgumentError(f"--thicknesses: {v!r} must be a number in [0, 200] mm")
+            raise ArgumentError(f"--{what}: {v!r} must be a number in [0, 200] mm")
     return values
