@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from comparison.design import NO_RATED_LOAD, design_checks, rotation_limit_deg
+from comparison.design import (NO_RATED_LOAD, describe_checks, design_checks,
+                               rotation_limit_deg)
 from reference.scene import SceneError, parse_value, preset
 
 from conftest import run_cli
@@ -35,6 +36,27 @@ def test_checks_by_hand():
     c = design_checks(_scene("quad"), metrics)
     assert c["spacer_check"] == NO_RATED_LOAD and math.isnan(c["spacer_utilisation"])
     assert c["spacer_rated_load_N"] is None
+    assert c["check_formulation"] == "lumped"
+
+
+def test_transient_and_permanent_roll_over_apart():
+    # The Drake quad of docs/examples/drake_line.toml: max 168 deg, static 113 deg (limit 90):
+    # it rolls over and stays over; a swing to 135 deg that settles at 45 deg only rolls over.
+    quad = _scene("quad")
+    c = design_checks(quad, {"max_rotation_deg": 168.0, "static_rotation_deg": -112.5})
+    assert (c["rolls_over"], c["stays_over"]) == ("yes", "yes")
+    assert c["static_rotation_utilisation"] == 1.25          # |-112.5| / 90
+    c = design_checks(quad, {"max_rotation_deg": 135.0, "static_rotation_deg": 45.0})
+    assert (c["rolls_over"], c["stays_over"]) == ("yes", "no")
+    assert c["static_rotation_utilisation"] == 0.5
+    c = design_checks(quad, {"max_rotation_deg": 135.0, "static_rotation_deg": math.nan})
+    assert c["stays_over"] == ""                               # failed static solve: no verdict
+    span = design_checks(_scene("quad", **{"model.formulation": "span"}),
+                         {"max_rotation_deg": 10.0, "static_rotation_deg": 5.0})
+    assert span["check_formulation"] == "span"
+    text = describe_checks(span | {"spacer_rated_load_N": None})
+    assert [t.split(":")[0] for t in text] == ["roll-over, transient (span)",
+                                               "roll-over, permanent (span)", "spacer (span)"]
 
 
 def test_scene_keys_units_and_plausible_ranges():
@@ -61,7 +83,9 @@ def test_simulate_prints_and_returns_the_checks(capsys):
     assert r["spacer_check"] == ("pass" if r["max_spacer_force_N"] <= 1000.0 else "fail")
     assert r["rolls_over"] == ("yes" if r["max_rotation_deg"] > 90.0 else "no")
     code, text, _ = run_cli(capsys, *argv)
-    assert "design check, rotation:" in text and "of the rated load 1000 N" in text
+    assert "design check, roll-over, transient (lumped): max rotation" in text
+    assert "design check, roll-over, permanent (lumped): static rotation" in text
+    assert "of the rated load 1000 N" in text
     code, text, _ = run_cli(capsys, "simulate", "--bundle", "quad", "--t-end", "0.2")
     assert "no rated load given" in text
 
@@ -78,9 +102,10 @@ def test_results_csv_appends_the_check_columns(tmp_path, capsys):
     from comparison.metrics import METRIC_KEYS
     status = header.index("status")
     assert header[:status + 1] == ["engine", "method", *METRIC_KEYS, "wall_time_s", "status"]
-    assert header[status + 1:status + 8] == ["rotation_limit_deg", "rotation_utilisation",
-                                             "rolls_over", "spacer_rated_load_N",
-                                             "spacer_utilisation", "spacer_check",
-                                             "code_version"]
+    assert header[status + 1:status + 11] == ["rotation_limit_deg", "rotation_utilisation",
+                                              "rolls_over", "spacer_rated_load_N",
+                                              "spacer_utilisation", "spacer_check",
+                                              "static_rotation_utilisation", "stays_over",
+                                              "check_formulation", "code_version"]
     report = (out / "report.md").read_text()
     assert "## Assumptions and scope" in report and "No conductor torsion" in report

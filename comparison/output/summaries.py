@@ -290,14 +290,16 @@ def _scenario_rows(study: StudyResult) -> list[list[str]]:
     return rows
 
 
-def _check_cell(r) -> tuple[str, str]:
-    """(rotation check, spacer check) cells of one run."""
+def _check_cell(r) -> tuple[str, str, str]:
+    """(transient roll-over, permanent roll-over, spacer check) cells of one run."""
     c = design_checks(r.scene, r.metrics)
     rot = (f"{100 * c['rotation_utilisation']:.0f} % of {c['rotation_limit_deg']:g}°"
            + (" ROLLS OVER" if c["rolls_over"] == "yes" else ""))
+    stays = (f"{100 * c['static_rotation_utilisation']:.0f} % of {c['rotation_limit_deg']:g}°"
+             + (" STAYS OVER" if c["stays_over"] == "yes" else ""))
     spacer = (c["spacer_check"] if c["spacer_rated_load_N"] is None else
               f"{100 * c['spacer_utilisation']:.0f} % {c['spacer_check']}")
-    return rot, spacer
+    return rot, stays, spacer
 
 
 def study_blocks(study: StudyResult, figure: str | None, info: dict[str, str],
@@ -341,12 +343,16 @@ def study_blocks(study: StudyResult, figure: str | None, info: dict[str, str],
                 [[*shown(p.values), s.verdict, _details(s)]
                  for p, s in zip(study.points, study.scene_agreements)])]
     blocks += [("h", 2, "Metrics and design checks per scene"),
-               ("p", "Rotation check: max rotation as a share of the rotation limit "
-                     "(model.rotation_limit_deg, or 90° twin/quad, 120° triple); spacer check: "
-                     "peak |member force| as a share of spacer.rated_load, if given."),
+               ("p", "Transient roll-over: max rotation during the vibration as a share of the "
+                     "rotation limit (model.rotation_limit_deg, or 90° twin/quad, 120° triple; "
+                     "the bundle may swing back); permanent roll-over: static rotation after "
+                     "the decay as a share of the same limit (the bundle stays over); spacer "
+                     "check: peak |member force| as a share of spacer.rated_load, if given. "
+                     "Each is judged on the scene's formulation (model.formulation in the Scenario "
+                     "table above)."),
                ("table", [*heads, "method", "max rotation [deg]", "static rotation [deg]",
-                          "peak force [N]", "t peak force [s]", "rotation check",
-                          "spacer check", "status", "wall [s]"],
+                          "peak force [N]", "t peak force [s]", "roll-over, transient",
+                          "roll-over, permanent", "spacer check", "status", "wall [s]"],
                 [[*shown(study.point_of(i).values), r.label,
                   f"{r.metrics['max_rotation_deg']:.3f}", f"{r.metrics['static_rotation_deg']:.3f}",
                   f"{r.metrics['max_spacer_force_N']:.1f}",
