@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping
 
 from comparison.errors import EngineError
 from comparison.histories import Histories, lumped_histories
-from comparison.metrics import METRIC_KEYS, compute_metrics
+from comparison.metrics import LUMPED_EXTRA_KEYS, METRIC_KEYS, compute_metrics
 from comparison.span_metrics import SPAN_EXTRA_KEYS, compute_span_metrics, span_histories
 from reference.lumping import lump
 from reference.result import StaticResult, Trajectory
@@ -87,7 +87,7 @@ def _span_section(system, q):
 
 FORMULATIONS: dict[str, Formulation] = {
     "lumped": Formulation(
-        "lumped", lump, _lumped_metrics, METRIC_KEYS, lumped_histories, _lumped_section,
+        "lumped", lump, _lumped_metrics, METRIC_KEYS + LUMPED_EXTRA_KEYS, lumped_histories, _lumped_section,
         {"max_vertical_amplitude_m": "each mass's own cable equilibrium (before shedding for "
                                      "the iced cables, after it for the shed one)",
          "max_transverse_amplitude_m": "each mass's own cable equilibrium"}),

@@ -18,7 +18,23 @@ METRIC_KEYS = (
     "max_spacer_force_N", "time_of_max_spacer_force_s", "static_max_spacer_force_N",
     "max_vertical_amplitude_m", "max_transverse_amplitude_m", "sag_difference_m",
 )
-"""Every metric key of docs/model.md §8, in the order tables print them."""
+"""Every metric key of docs/model.md §8, in the order tables print them.
+
+``max_vertical_amplitude_m`` keeps its §8 definition, max |z_i| from each mass's own cable
+equilibrium; in the lumped model the shed mass starts Delta f below its bare equilibrium, so the
+largest |z| is its start offset (= ``sag_difference_m``) unless it overshoots by more than Delta f:
+it is not the jump.  The jump is :data:`JUMP_KEY`."""
+
+JUMP_KEY = "max_jump_m"
+"""docs/model.md §16: the largest rise of the shed subconductor above its iced static position
+[m] (lumped: of its mass)."""
+
+LUMPED_EXTRA_KEYS = (JUMP_KEY,)
+"""The lumped formulation's metrics beyond :data:`METRIC_KEYS`."""
+
+OVERSHOOT = "bare_overshoot_m"
+"""A derived quantity, not stored: how far the shed subconductor rose above its bare equilibrium,
+:data:`JUMP_KEY` - ``sag_difference_m`` [m] (:func:`bare_overshoot_m`)."""
 
 
 def rotation_deg(system: LumpedSystem, coordinates: np.ndarray) -> np.ndarray:
@@ -69,9 +85,40 @@ def compute_metrics(system: LumpedSystem, trajectory: Trajectory,
     static_theta = (float(rotation_deg(system, static_coordinates))
                     if static_coordinates is not None else None)
     n = system.n
-    return section_metrics(trajectory.times, theta, static_theta, trajectory.member_forces,
-                           static_forces, trajectory.coordinates[:, n:],
-                           trajectory.coordinates[:, :n], system.sag_difference)
+    metrics = section_metrics(trajectory.times, theta, static_theta, trajectory.member_forces,
+                              static_forces, trajectory.coordinates[:, n:],
+                              trajectory.coordinates[:, :n], system.sag_difference)
+    metrics[JUMP_KEY] = max_jump_m(trajectory.coordinates[:, n + system.shed_index],
+                                   system.sag_difference)
+    return metrics
+
+
+def max_jump_m(z_shed: np.ndarray, sag_difference: float) -> float:
+    """The lumped jump: the largest rise of the shed mass above its iced static position [m].
+
+    Parameters
+    ----------
+    z_shed : numpy.ndarray, shape (n_t,)
+        The shed mass's z (down) from its own bare cable equilibrium [m]; it starts at
+        ``sag_difference``, its iced static position.
+    sag_difference : float
+        Delta f [m].
+
+    Returns
+    -------
+    float
+        max over time of (Delta f - z) [m]: 0 at the start, Delta f when the mass reaches its
+        bare equilibrium, more when it overshoots it.
+    """
+    return float(np.max(sag_difference - np.asarray(z_shed)))
+
+
+def bare_overshoot_m(metrics: dict[str, float]) -> float:
+    """How far the shed subconductor rose above its bare equilibrium [m]: jump - Delta f.
+
+    Negative when it never reached it (the spacers held it down); NaN for a run without a jump.
+    """
+    return float(metrics.get(JUMP_KEY, float("nan"))) - float(metrics["sag_difference_m"])
 
 
 def section_metrics(times: np.ndarray, theta: np.ndarray, static_theta: float | None,

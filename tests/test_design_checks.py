@@ -99,9 +99,10 @@ def test_results_csv_appends_the_check_columns(tmp_path, capsys):
     with open(out / "results.csv") as f:
         header = next(csv.reader(f))
     # The existing columns keep their places; the new ones follow them.
-    from comparison.metrics import METRIC_KEYS
+    from comparison.formulations import get_formulation
+    keys = get_formulation("lumped").metric_keys          # §8 keys, then the §16 jump
     status = header.index("status")
-    assert header[:status + 1] == ["engine", "method", *METRIC_KEYS, "wall_time_s", "status"]
+    assert header[:status + 1] == ["engine", "method", *keys, "wall_time_s", "status"]
     assert header[status + 1:status + 11] == ["rotation_limit_deg", "rotation_utilisation",
                                               "rolls_over", "spacer_rated_load_N",
                                               "spacer_utilisation", "spacer_check",

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from matplotlib.lines import Line2D
 
 from comparison.design import rotation_limit_deg
-from comparison.metrics import METRIC_KEYS
+from comparison.metrics import JUMP_KEY, METRIC_KEYS, OVERSHOOT, bare_overshoot_m
 from comparison.output.document import format_value
 from comparison.output.study_files import DISPLAY_UNITS, where_text
 from comparison.output.plots.style import BUNDLE_COLORS, plt, save_figure
@@ -24,12 +24,21 @@ DPI = 120
 MAX_LEGEND_GROUPS = 12
 """Beyond this many combinations of the other varied keys the legend names none (colours cycle)."""
 _KEY_UNITS = {p.key: p.unit for p in PARAMETERS}
+FIGURE_KEYS = tuple(JUMP_KEY if k == "max_vertical_amplitude_m" else k for k in METRIC_KEYS
+                    if k != "sag_difference_m") + (OVERSHOOT,)
+"""The panels: the §8 metrics with the jump (rise above the iced static position) instead of
+the vertical amplitude (in the lumped model the start offset Delta f), and the overshoot above
+the bare equilibrium instead of Delta f itself (a line statics value, in the report)."""
+_PANEL_LABELS = {JUMP_KEY: "jump: rise above iced static position [m]",
+                 OVERSHOOT: "overshoot above bare equilibrium [m] (< 0: below it)"}
 _METHOD_STYLES = (dict(marker="o", linestyle="none", markerfacecolor="none", markeredgewidth=1.5),
                   dict(linestyle="-"), dict(linestyle="--"), dict(linestyle=":"),
                   dict(linestyle="-."))
 
 
 def _ylabel(key: str) -> str:
+    if key in _PANEL_LABELS:
+        return _PANEL_LABELS[key]
     name, _, unit = key.rpartition("_")
     return f"{name.replace('_', ' ')} [{unit}]"
 
@@ -42,8 +51,15 @@ def x_axis_index(study: StudyResult) -> int:
     return 0
 
 
+def _value(metrics, key: str) -> float:
+    """A panel's value of one run (NaN where a record has no jump)."""
+    if key == OVERSHOOT:
+        return bare_overshoot_m(metrics)
+    return metrics.get(key, math.nan)
+
+
 def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
-    """Every docs/model.md §8 metric against the first varied key (not ``bundle``), one panel each.
+    """Each of :data:`FIGURE_KEYS` against the first varied key (not ``bundle``), one panel each.
 
     One colour per combination of the other varied keys' values (one per bundle, in the
     bundles' own colours, when the bundle is the only other key), one line style per method
@@ -69,12 +85,12 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
     m_specs = len(study.specs)
 
     ncols = 3
-    nrows = math.ceil(len(METRIC_KEYS) / ncols)
+    nrows = math.ceil(len(FIGURE_KEYS) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.0 * ncols, 3.6 * nrows), squeeze=False)
-    for ax, key in zip(axes.flat, METRIC_KEYS):
+    for ax, key in zip(axes.flat, FIGURE_KEYS):
         for g, group in enumerate(groups):
             for m, label in enumerate(labels):
-                rows = sorted((position[study.point_of(i).values[xi]], r.metrics[key])
+                rows = sorted((position[study.point_of(i).values[xi]], _value(r.metrics, key))
                               for i, r in enumerate(study.records)
                               if r.label == label and r.status == "success"
                               and group_of[i // m_specs] == group)
@@ -86,7 +102,7 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
         ax.grid(alpha=0.3)
         if not numeric:
             ax.set_xticks(range(len(first.values)), [format_value(v) for v in first.values])
-    for ax in list(axes.flat)[len(METRIC_KEYS):]:
+    for ax in list(axes.flat)[len(FIGURE_KEYS):]:
         ax.axis("off")
 
     handles = [Line2D([], [], color="0.2", label=label, **_METHOD_STYLES[m % len(_METHOD_STYLES)])
@@ -99,7 +115,8 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
                bbox_to_anchor=(0.5, 0.0))
     bundles = list(dict.fromkeys(p.scene.bundle for p in study.points))
     line = line_label(study.points[0].scene)
-    title = f"{line}, {'/'.join(bundles)} bundle: docs/model.md §8 metrics against {first.key}"
+    title = (f"{line}, {'/'.join(bundles)} bundle: docs/model.md §8 metrics and §16 jump "
+             f"against {first.key}")
     if others and len(groups) > MAX_LEGEND_GROUPS:
         names = ", ".join(a.key for a in others)
         title += f" ({len(groups)} combinations of {names}; colours cycle)"
@@ -110,9 +127,12 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
 
 
 def _design_lines(ax, key: str, study: StudyResult) -> None:
-    """Rotation limits on the max-rotation panel, the rated load on the force panels (dashed)."""
+    """Rotation limits on the rotation panels (transient and permanent roll-over), the rated
+    load on the force panels, the bare equilibrium on the overshoot panel (dashed)."""
     scenes = [p.scene.to_dict() for p in study.points]
-    if key == "max_rotation_deg":
+    if key == OVERSHOOT:
+        values, text, unit = [0.0], "bare equilibrium", " m"
+    elif key in ("max_rotation_deg", "static_rotation_deg"):
         values = sorted({rotation_limit_deg(s) for s in scenes})
         text, unit = "rotation limit", "°"
     elif key in ("max_spacer_force_N", "static_max_spacer_force_N"):
