@@ -26,7 +26,7 @@ largest |z| is its start offset (= ``sag_difference_m``) unless it overshoots by
 it is not the jump.  The jump is :data:`JUMP_KEY`."""
 
 JUMP_KEY = "max_jump_m"
-"""docs/model.md §16: the largest rise of the shed subconductor above its iced static position
+"""docs/model.md §8: the largest rise of the shed subconductor above its iced static position
 [m] (lumped: of its mass)."""
 
 LUMPED_EXTRA_KEYS = (JUMP_KEY,)

@@ -1,4 +1,4 @@
-"""The lumped jump (docs/model.md §16 ``max_jump_m``): the rise of the shed mass above its iced
+"""The lumped jump (docs/model.md §8 ``max_jump_m``): the rise of the shed mass above its iced
 static position, and why ``max_vertical_amplitude_m`` is not it."""
 
 import numpy as np

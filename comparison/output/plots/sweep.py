@@ -115,7 +115,7 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
                bbox_to_anchor=(0.5, 0.0))
     bundles = list(dict.fromkeys(p.scene.bundle for p in study.points))
     line = line_label(study.points[0].scene)
-    title = (f"{line}, {'/'.join(bundles)} bundle: docs/model.md §8 metrics and §16 jump "
+    title = (f"{line}, {'/'.join(bundles)} bundle: docs/model.md §8 metrics and the jump "
              f"against {first.key}")
     if others and len(groups) > MAX_LEGEND_GROUPS:
         names = ", ".join(a.key for a in others)
