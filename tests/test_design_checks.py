@@ -100,7 +100,7 @@ def test_results_csv_appends_the_check_columns(tmp_path, capsys):
         header = next(csv.reader(f))
     # The existing columns keep their places; the new ones follow them.
     from comparison.formulations import get_formulation
-    keys = get_formulation("lumped").metric_keys          # §8 keys, then the §16 jump
+    keys = get_formulation("lumped").metric_keys          # §8 keys, then the jump
     status = header.index("status")
     assert header[:status + 1] == ["engine", "method", *keys, "wall_time_s", "status"]
     assert header[status + 1:status + 11] == ["rotation_limit_deg", "rotation_utilisation",
