@@ -20,7 +20,8 @@ from typing import Any, Callable, Mapping
 from comparison.errors import EngineError
 from comparison.histories import Histories, lumped_histories
 from comparison.metrics import LUMPED_EXTRA_KEYS, METRIC_KEYS, compute_metrics
-from comparison.span_metrics import SPAN_EXTRA_KEYS, compute_span_metrics, span_histories
+from comparison.span_metrics import (SPAN_EXTRA_KEYS, compute_span_metrics, span_histories,
+                                     span_static_member_forces)
 from reference.lumping import lump
 from reference.result import StaticResult, Trajectory
 from reference.scene import Scene
@@ -32,6 +33,10 @@ DEFAULT_FORMULATION = "lumped"
 
 def _lumped_section(system, q):
     return system.positions(q)
+
+
+def _same_order(system, forces):
+    return forces
 
 
 @dataclass(frozen=True)
@@ -54,13 +59,17 @@ class Formulation:
         what agreement compares (rotation, the reported subconductor displacements, member
         forces, and any further histories as ``Histories.extras``).
     static_section : callable
-        ``static_section(system, q) -> (x, z)``: the physical static positions of the
-        reported cross-section for equilibrium coordinates q, (n,) each [m], z down (default:
-        ``system.positions(q)``, a lumped-like system's).
+        ``static_section(system, q) -> (x, z)``: the static positions of the reported
+        cross-section for equilibrium coordinates q, (n,) each [m], z down, in the frame of the
+        nominal bundle (default: ``system.positions(q)``, a lumped-like system's; the span's:
+        nominal plus the displacement from the iced statics).
     measured_from : mapping of str to str
         For the metrics whose value depends on what they are measured from, that reference in
         words.  Two formulations whose references differ for a key do not compare it
         (:func:`comparable_keys`).
+    static_member_forces : callable
+        ``static_member_forces(system, forces) -> forces``: the static solver's member forces
+        in the column order of ``histories`` (default: the same order).
     """
 
     name: str
@@ -70,6 +79,7 @@ class Formulation:
     histories: Callable[[Any, Trajectory], Histories] = lumped_histories
     static_section: Callable[[Any, Any], tuple[Any, Any]] = _lumped_section
     measured_from: Mapping[str, str] = field(default_factory=dict)
+    static_member_forces: Callable[[Any, Any], Any] = _same_order
 
 
 def _lumped_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[str, float]:
@@ -81,8 +91,11 @@ def _span_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict:
 
 
 def _span_section(system, q):
-    clamped = system.positions(q)[:, system.stations[system.reporting_station] - 1, :]
-    return clamped[:, 0], clamped[:, 2]
+    # In the lumped model's frame: the nominal bundle plus the displacement from the iced
+    # statics, so the span's 10-20 m of sag does not push the section off the nominal picture.
+    node = system.stations[system.reporting_station] - 1
+    moved = (system.positions(q) - system.free_static_positions)[:, node, :]
+    return system.nominal_x + moved[:, 0], system.nominal_z + moved[:, 2]
 
 
 FORMULATIONS: dict[str, Formulation] = {
@@ -96,7 +109,8 @@ FORMULATIONS: dict[str, Formulation] = {
         _span_section,
         {"max_vertical_amplitude_m": "the iced statics of the clamped nodes (the shed chain "
                                      "rises from there towards its bare sag)",
-         "max_transverse_amplitude_m": "the iced statics of the clamped nodes"}),
+         "max_transverse_amplitude_m": "the iced statics of the clamped nodes"},
+        span_static_member_forces),
 }
 """Registered formulations by name."""
 
@@ -144,3 +158,10 @@ def outcome_histories(outcome) -> Histories:
     history type does not depend on the registry that builds it)."""
     return get_formulation(formulation_of(outcome.scene)).histories(outcome.system,
                                                                      outcome.trajectory)
+
+
+def outcome_static_member_forces(outcome):
+    """The static member forces of a run [N] in the column order of :func:`outcome_histories`
+    (None if its static solve failed)."""
+    return get_formulation(formulation_of(outcome.scene)).static_member_forces(
+        outcome.system, outcome.static_forces)

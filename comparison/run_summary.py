@@ -4,8 +4,8 @@
 ``line`` (:func:`reference.conductors.line_label`), ``code_version``, ``members`` (per member "i-j" its peak
 tension and compression with their times and its static force,
 :func:`comparison.output.run_files.member_loads`) and the design checks
-(:func:`comparison.design.design_checks`).  Per-member loads need the lumped formulation's
-member list; another formulation gets ``members: null`` and a ``members_note`` saying why.
+(:func:`comparison.design.design_checks`).  A span run's members are those of every spacer,
+labelled ``"s<fraction of L>:i-j"``, the reporting station's first.
 """
 
 from __future__ import annotations
@@ -14,30 +14,34 @@ import math
 from typing import Any, Mapping
 
 from comparison.design import DESIGN_COLUMNS, describe_checks, design_checks
+from comparison.formulations import outcome_histories, outcome_static_member_forces
 from comparison.output.run_files import member_loads
 from reference.conductors import line_label
 
 
 def run_title(scene) -> str:
-    """``"Drake (ACSR 26/7), span 250 m: twin bundle, ice 25 mm"``: the line of every figure."""
-    return f"{line_label(scene)}: {scene.bundle} bundle, ice {scene['ice.thickness'] * 1000:g} mm"
+    """``"Drake (ACSR 26/7), span 250 m: twin bundle, ice 25 mm, lumped"``: the line of every
+    figure, naming the formulation its numbers come from."""
+    form = scene["model.formulation"]
+    if form == "span":
+        form = f"span, {scene['span.segments']} links, spacers at {_fractions(scene)} L"
+    return (f"{line_label(scene)}: {scene.bundle} bundle, ice "
+            f"{scene['ice.thickness'] * 1000:g} mm, {form}")
+
+
+def _fractions(scene) -> str:
+    return ", ".join(f"{p:g}" for p in scene["spacer.positions"])
 
 
 def run_sections(outcome) -> dict[str, Any]:
-    """``line``, ``members`` (or None and ``members_note``) and the design-check keys of a run."""
+    """``line``, ``code_version``, ``members`` and the design-check keys of a run."""
     scene = outcome.scene
     from comparison.store import code_version
 
     out: dict[str, Any] = {"line": line_label(scene), "code_version": code_version()}
-    if scene["model.formulation"] == "lumped":
-        labels = [f"{i + 1}-{j + 1}" for i, j in outcome.system.members]
-        traj = outcome.trajectory
-        out["members"] = member_loads(traj.times, traj.member_forces, labels,
-                                      outcome.static_forces)
-    else:
-        out["members"] = None
-        out["members_note"] = (f"per-member loads are written for the lumped formulation only "
-                               f"(this run: {scene['model.formulation']})")
+    h = outcome_histories(outcome)
+    out["members"] = member_loads(h.times, h.member_forces, h.member_labels,
+                                  outcome_static_member_forces(outcome))
     out.update(design_checks(scene.to_dict(), outcome.metrics))
     return out
 
@@ -55,8 +59,6 @@ def design_lines(record: Mapping[str, Any]) -> list[str]:
                          f"{_num(m['peak_compression_N'], '.6g'):>20}  "
                          f"{_num(m['time_of_peak_compression_s'], '.4f'):>7}   "
                          f"{_num(m['static_force_N'], '.6g'):>10}")
-    elif "members_note" in record:
-        lines.append(f"  members: {record['members_note']}")
     checks = {k: record[k] for k in DESIGN_COLUMNS}
     checks = {k: (math.nan if v is None and k != "spacer_rated_load_N" else v)
               for k, v in checks.items()}

@@ -127,6 +127,21 @@ def compute_span_metrics(system: SpanSystem, trajectory: Trajectory,
     }
 
 
+def _history_order(system: SpanSystem) -> list[int]:
+    """Station indices in the order the histories hold their members: reporting station first."""
+    report = system.reporting_station
+    return [report] + [k for k in range(len(system.stations)) if k != report]
+
+
+def span_static_member_forces(system: SpanSystem, forces: np.ndarray | None) -> np.ndarray | None:
+    """Static member forces (station-major, ``system.stations`` order) in the histories' column
+    order, reporting station first (:func:`span_histories`) [N]; None stays None."""
+    if forces is None:
+        return None
+    m = len(system.members)
+    return np.asarray(forces).reshape(len(system.stations), m)[_history_order(system)].ravel()
+
+
 def span_histories(system: SpanSystem, trajectory: Trajectory):
     """What a span run keeps and compares: the reporting station, not the whole chain.
 
@@ -148,7 +163,7 @@ def span_histories(system: SpanSystem, trajectory: Trajectory):
     q = trajectory.coordinates.reshape(n_t, system.n, system.n_free, 3)
     clamped = q[:, :, system.stations[report] - 1, :]
     m = len(system.members)
-    order = [report] + [k for k in range(len(system.stations)) if k != report]
+    order = _history_order(system)
     forces = trajectory.member_forces.reshape(n_t, len(system.stations), m)[:, order]
     labels = tuple(f"s{system.stations[k] / system.segments:g}:{i + 1}-{j + 1}"
                    for k in order for i, j in system.members)

@@ -92,17 +92,28 @@ def test_unwritable_out_is_exit_2_before_the_run(tmp_path, capsys):
     assert code == 2 and "--out" in err and stdout == ""
 
 
-def test_span_formulation_writes_run_json_only(tmp_path):
-    from comparison.output.run_files import write_run_files
+def test_span_formulation_writes_every_file(tmp_path):
+    from comparison.output.run_files import RUN_FILES, write_run_files
     from comparison.run_summary import run_sections
 
-    scene = preset("twin").with_({"model.formulation": "span", "span.segments": 4})
-    try:
-        outcome = run(scene, MethodSpec("reference", "LSODA", {"t_end": 0.05}))
-    except Exception as exc:  # the span path is wired into the contract elsewhere
-        pytest.skip(f"span formulation not runnable here: {exc}")
+    scene = preset("quad").with_({"model.formulation": "span", "span.segments": 8,
+                                  "spacer.positions": (0.25, 0.5, 0.75)})
+    outcome = run(scene, MethodSpec("reference", "Radau", {"t_end": 0.3}))
     record = {**run_sections(outcome)}
-    assert record["members"] is None and "lumped" in record["members_note"]
     written = write_run_files(outcome, record, tmp_path, title="t")
-    assert written[0] == "run.json" and "not written" in written[1]
-    assert not (tmp_path / "history.csv").exists()
+    assert written == list(RUN_FILES) and all((tmp_path / f).is_file() for f in RUN_FILES)
+    # Members: every spacer's, the reporting (mid-span) station's first.
+    labels = list(record["members"])
+    assert len(labels) == 3 * 6 and labels[0] == "s0.5:1-2" and labels[6] == "s0.25:1-2"
+    # Static forces: the static solver's, station-major in system.stations order (0.25, 0.5,
+    # 0.75), so the mid-span spacer's are its second block of six.
+    by_station = outcome.static_forces.reshape(3, 6)
+    assert [record["members"][f"s0.5:{m}"]["static_force_N"]
+            for m in ("1-2", "1-3", "1-4", "2-3", "2-4", "3-4")] == list(by_station[1])
+    assert record["members"]["s0.75:3-4"]["static_force_N"] == by_station[2][5]
+    # The largest member peak is the §8 peak spacer force (over every spacer's members).
+    peaks = [max(m["peak_tension_N"], m["peak_compression_N"]) for m in record["members"].values()]
+    assert max(peaks) == pytest.approx(outcome.metrics["max_spacer_force_N"], rel=1e-12)
+    with open(tmp_path / "history.csv") as f:
+        header = f.readline().strip().split(",")
+    assert header[:2] == ["t_s", "theta_deg"] and "z4_m" in header and "Fs0.75:3-4_N" in header

@@ -2,6 +2,9 @@
 
 * ``history.csv``: per sample time ``t_s``, ``theta_deg``, ``x1_m`` ..., ``z1_m`` ... (z down,
   docs/model.md §8) and every member force ``F1-2_N`` ... (tension positive), plus ``code_version``;
+  a span run's are those of its reporting station (the spacer nearest mid-span: rotation and
+  the clamped nodes' displacements from the iced statics) and the members of every spacer,
+  ``Fs0.5:1-2_N`` ... (station first, reporting station's members first);
 * ``members.csv``: per member its peak tension and peak compression with their times and its
   static force (:func:`member_loads`);
 * ``history.png``: rotation and every member force, the impact window and the run up to the
@@ -9,9 +12,8 @@
 * ``static_positions.png``: the Fig. 5-style static picture with numbered subconductors;
 * ``run.json``: what ``simulate --json`` prints.
 
-Histories and member loads need the lumped formulation's coordinates (x_i, z_i per
-subconductor); a run of another formulation gets ``run.json`` only, and the list of files
-written says so.
+Every formulation writes every file: the histories are its own
+(:func:`comparison.formulations.outcome_histories`).
 """
 
 from __future__ import annotations
@@ -24,12 +26,12 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from comparison.formulations import outcome_histories
+from comparison.formulations import outcome_histories, outcome_static_member_forces
 from comparison.files import atomic_text, write_atomic
 from comparison.histories import Histories
 
 RUN_FILES = ("history.csv", "members.csv", "history.png", "static_positions.png", "run.json")
-"""Every file ``simulate --out`` writes for a lumped run, in the order it writes them."""
+"""Every file ``simulate --out`` writes for a run, in the order it writes them."""
 
 
 def member_loads(times: np.ndarray, member_forces: np.ndarray, labels: Sequence[str],
@@ -142,21 +144,17 @@ def write_run_files(outcome, record: Mapping[str, Any], out: Path, *, title: str
     Returns
     -------
     list of str
-        File names written; for a formulation without per-subconductor coordinates, run.json
-        and a note of what was skipped and why.
+        File names written (:data:`RUN_FILES`).
     """
     from comparison.output.plots.run import plot_run_history, plot_run_static
     from comparison.store import code_version, record_from_outcome
 
-    if outcome.scene["model.formulation"] != "lumped":
-        write_json(record, out / "run.json")
-        return ["run.json", f"(history.csv, members.csv, history.png, static_positions.png: not "
-                            f"written for the {outcome.scene['model.formulation']} formulation)"]
     h = outcome_histories(outcome)
     version = code_version()
     write_history_csv(h, out / "history.csv", version)
     write_members_csv(member_loads(h.times, h.member_forces, h.member_labels,
-                                   outcome.static_forces), out / "members.csv", version)
+                                   outcome_static_member_forces(outcome)),
+                      out / "members.csv", version)
     plot_run_history(h, out / "history.png", title=title, scene=outcome.scene.to_dict())
     plot_run_static(record_from_outcome(outcome, key=""), out / "static_positions.png",
                     title=title)
