@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 from comparison.design import DESIGN_COLUMNS, describe_checks, design_checks
 from comparison.formulations import outcome_histories, outcome_static_member_forces
+from comparison.line_statics import line_statics, statics_sentence
 from comparison.output.run_files import member_loads
 from reference.conductors import line_label
 
@@ -34,11 +35,13 @@ def _fractions(scene) -> str:
 
 
 def run_sections(outcome) -> dict[str, Any]:
-    """``line``, ``code_version``, ``members`` and the design-check keys of a run."""
+    """``line``, ``code_version``, ``line_statics`` (:func:`comparison.line_statics.line_statics`),
+    ``members`` and the design-check keys of a run."""
     scene = outcome.scene
     from comparison.store import code_version
 
-    out: dict[str, Any] = {"line": line_label(scene), "code_version": code_version()}
+    out: dict[str, Any] = {"line": line_label(scene), "code_version": code_version(),
+                           "line_statics": line_statics(scene)}
     h = outcome_histories(outcome)
     out["members"] = member_loads(h.times, h.member_forces, h.member_labels,
                                   outcome_static_member_forces(outcome))
@@ -47,8 +50,11 @@ def run_sections(outcome) -> dict[str, Any]:
 
 
 def design_lines(record: Mapping[str, Any]) -> list[str]:
-    """The text lines ``simulate`` prints after the metrics: the member table, the checks."""
+    """The text lines ``simulate`` prints after the metrics: the line and its statics, the member
+    table, the formulation check (or the caveat), the checks."""
     lines = [f"  line: {record['line']}"]
+    if record.get("line_statics"):
+        lines.append(f"  line statics (docs/model.md §2): {statics_sentence(record['line_statics'])}")
     members = record.get("members")
     if members:
         lines.append("  member   peak tension [N]  at [s]   peak compression [N]  at [s]   "
@@ -59,10 +65,33 @@ def design_lines(record: Mapping[str, Any]) -> list[str]:
                          f"{_num(m['peak_compression_N'], '.6g'):>20}  "
                          f"{_num(m['time_of_peak_compression_s'], '.4f'):>7}   "
                          f"{_num(m['static_force_N'], '.6g'):>10}")
+    if record.get("formulation_check"):
+        lines += formulation_lines(record["formulation_check"])
+    elif record.get("formulation_note"):
+        lines.append(f"  {record['formulation_note']}")
     checks = {k: record[k] for k in DESIGN_COLUMNS}
     checks = {k: (math.nan if v is None and k != "spacer_rated_load_N" else v)
               for k, v in checks.items()}
     lines += [f"  design check, {line}" for line in describe_checks(checks)]
+    return lines
+
+
+def formulation_lines(check: Mapping[str, Any]) -> list[str]:
+    """The run beside its twin: every compared metric in both formulations, the verdict."""
+    lumped, span = check["lumped"], check["span"]
+    lines = [f"  formulation check: lumped ({lumped['engine']}:{lumped['method']}) against span "
+             f"({span['engine']}:{span['method']}), adequacy {check['tolerance']}",
+             f"    {'metric':<28} {'lumped':>12} {'span':>12} {'span - lumped':>14}  verdict"]
+    for m in check["metrics"]:
+        verdict = {"pass": "within", "fail": "OUTSIDE", "info": "reported"}[m["verdict"]]
+        lines.append(f"    {m['key']:<28} {_num(m['lumped'], '.6g'):>12} "
+                     f"{_num(m['span'], '.6g'):>12} {_num(m['difference'], '+.4g'):>14}  {verdict}")
+    for key, why in check["not_compared"].items():
+        lines.append(f"    {key}: not compared ({why})")
+    lines.append(f"    verdict: the lumped model is {check['verdict']} the adequacy tolerance of "
+                 f"the span model here; the design checks below are judged on the "
+                 f"{check['design_checks_judged_on']} run")
+    lines += [f"    (not judged) {line}" for line in describe_checks(lumped)]
     return lines
 
 

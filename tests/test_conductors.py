@@ -106,11 +106,12 @@ def test_tension_above_rts_is_refused():
 
 def test_drake_scenario_file_loads():
     s = from_toml(DRAKE_TOML)
-    assert s["conductor.name"] == "Drake" and s["ice.thickness"] == 0.025 and s["span.length"] == 250.0
+    assert s["conductor.name"] == "Drake" and s["ice.thickness"] == 0.025 and s["span.length"] == 400.0
+    assert s.bundle == "quad" and s["spacer.rated_load"] == 10e3
     assert bare_tension(s) == pytest.approx(0.2 * 138.8e3)
     q0 = s["conductor.mass_per_length"] * s["environment.gravity"]
-    assert cable.sag(q0, 250.0, bare_tension(s)) == pytest.approx(1.627 * 9.81 * 250**2 / (8 * 27760))
-    assert line_label(s) == "Drake (ACSR 26/7), span 250 m"
+    assert cable.sag(q0, 400.0, bare_tension(s)) == pytest.approx(1.627 * 9.81 * 400**2 / (8 * 27760))
+    assert line_label(s) == "Drake (ACSR 26/7), span 400 m"
 
 
 def test_drake_scenario_runs_explain_and_simulate(capsys):

@@ -68,15 +68,21 @@ def test_out_writes_every_file_consistent_with_the_run(tmp_path, capsys):
         assert (out / name).stat().st_size > 0, name
     with open(out / "history.csv") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["t_s", "theta_deg", "x1_m", "x2_m", "z1_m", "z2_m", "F1-2_N",
-                             "code_version"]
+    assert list(rows[0]) == ["t_s", "theta_deg", "x1_m", "x2_m", "x3_m", "x4_m", "z1_m", "z2_m",
+                             "z3_m", "z4_m", "F1-2_N", "F1-3_N", "F1-4_N", "F2-3_N", "F2-4_N",
+                             "F3-4_N", "code_version"]
     run_json = json.loads((out / "run.json").read_text())
     theta = np.array([float(r["theta_deg"]) for r in rows])
-    force = np.array([float(r["F1-2_N"]) for r in rows])
+    forces = np.array([[float(r[f"F{m}_N"]) for m in ("1-2", "1-3", "1-4", "2-3", "2-4", "3-4")]
+                       for r in rows])
+    force = forces[:, 0]
     assert np.max(np.abs(theta)) == pytest.approx(run_json["max_rotation_deg"], rel=1e-9)
-    assert np.max(np.abs(force)) == pytest.approx(run_json["max_spacer_force_N"], rel=1e-9)
-    # z2 starts at the sag difference (the bare cable released from the iced position, §7).
-    assert float(rows[0]["z2_m"]) == pytest.approx(run_json["sag_difference_m"], rel=1e-9)
+    assert np.max(np.abs(forces)) == pytest.approx(run_json["max_spacer_force_N"], rel=1e-9)
+    # z4 starts at the sag difference (the bare cable released from the iced position, §7).
+    z4 = np.array([float(r["z4_m"]) for r in rows])
+    assert z4[0] == pytest.approx(run_json["sag_difference_m"], rel=1e-9)
+    # The jump: how far z4 rose from there (its lowest value), as the history shows it.
+    assert run_json["max_jump_m"] == pytest.approx(z4[0] - z4.min(), rel=1e-8)
     with open(out / "members.csv") as f:
         member = next(csv.DictReader(f))
     assert member["member"] == "1-2"

@@ -92,7 +92,7 @@ def test_drake_sweep_over_bundle_and_ice_writes_everything(tmp_path, capsys):
         hist = list(csv.DictReader(f))
     assert "F3-4_N" in hist[0] and "z4_m" in hist[0]      # the quad point
     report = (out / "report.md").read_text()
-    assert "Line: Drake (ACSR 26/7), span 250 m" in report
+    assert "Line: Drake (ACSR 26/7), span 400 m" in report
     assert "## Scenario" in report and "| span.bare_tension_rts | 0.2 |" in report
     # Ice in mm wherever a person reads it (the CSV keeps SI and names its unit).
     assert "| ice.thickness | varied: 10, 40 | mm |" in report

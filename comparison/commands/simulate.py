@@ -1,4 +1,10 @@
-"""``spacer-xcheck simulate``: one scene, one engine, the docs/model.md §8 metrics."""
+"""``spacer-xcheck simulate``: one scene, one engine, the docs/model.md §8 metrics.
+
+With ``--check-formulation`` the scene's twin in the other formulation runs too (the span model
+of a lumped scene): both are printed side by side with the adequacy verdict, and the design
+checks are judged on the span run (:mod:`comparison.formulation_check`).  Without it a lumped
+run prints one caveat line: the study's covered range and where this scene lies outside it.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +14,12 @@ import sys
 from pathlib import Path
 
 from comparison.commands.common import (add_method_arguments, add_scene_arguments,
-                                        check_output_size, prepare_outputs, scene_from_args,
-                                        spec_from_args)
-from comparison.engines import MethodSpec, RunOutcome, run
+                                        check_output_size, check_run_bounds, prepare_outputs,
+                                        scene_from_args, spec_from_args)
+from comparison.design import design_checks
+from comparison.engines import MethodSpec, RunOutcome, check_formulation, run
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
+from comparison.formulation_check import caveat, judge_twin, twin_of
 from comparison.output.run_files import strict_json, write_run_files
 from comparison.run_summary import design_lines, run_sections, run_title
 from comparison.formulations import formulation_of
@@ -27,6 +35,12 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="also write history.csv, members.csv, history.png, "
                         "static_positions.png and run.json into DIR")
+    p.add_argument("--check-formulation", action="store_true",
+                   help="also run the scene in the other formulation (the span model of a "
+                        "lumped scene, docs/model.md §13 defaults; same engine, its default "
+                        "method there), print both with the adequacy verdict (2 deg / 5 %%) "
+                        "and judge the design checks on the span run; --out writes the twin's "
+                        "files into DIR/<formulation>/")
     p.add_argument("--animate", action="store_true",
                    help="write an animation of the cross-section into --out (GIF; MP4 when "
                         "ffmpeg is on PATH)")
@@ -82,25 +96,46 @@ def main(args: argparse.Namespace) -> int:
                                 f"engine writes one (--engine multibody), not {spec.engine}")
         spec = MethodSpec(spec.engine, spec.method,
                           {**spec.settings, "solution_file": args.solution_file})
+    twin_scene, twin_spec = twin_of(scene, spec) if args.check_formulation else (None, None)
+    if twin_spec is not None:   # the twin's spec is refused before any solve, like the run's
+        check_formulation(twin_spec, formulation_of(twin_scene))
+        check_run_bounds(twin_spec, f"--check-formulation ({twin_spec.label})")
     if args.out is not None:
         prepare_outputs(args.out)
     check_output_size([scene], [spec])
     outcome = run(scene, spec)
+    twin = run(twin_scene, twin_spec) if twin_spec is not None else None
     if args.animate:
         from comparison.output.animation import write_run_animation   # imports matplotlib
         path = write_run_animation(outcome, args.out)
         sys.stderr.write(f"spacer-xcheck simulate: animation {path}\n")
     record = outcome_record(outcome)
+    if twin is not None:
+        check = judge_twin(outcome, twin)
+        record["formulation_check"] = check.record()
+        # The design checks are judged on the span run, the better model of the two.
+        record.update(design_checks(check.span.scene.to_dict(), check.span.metrics))
+    else:
+        record["formulation_note"] = caveat(scene, "run this command again with "
+                                                   "--check-formulation")
     if args.json:
         print(json.dumps(strict_json(record), allow_nan=False))
     else:
         print(_table({**record, "metric_keys": list(outcome.metrics)}))
     if args.out is not None:
         written = write_run_files(outcome, strict_json(record), args.out, title=run_title(scene))
+        if twin is not None:
+            where = args.out / formulation_of(twin.scene)
+            where.mkdir(exist_ok=True)
+            twin_files = write_run_files(twin, strict_json(outcome_record(twin)), where,
+                                         title=run_title(twin.scene))
+            written += [f"{where.name}/{name}" for name in twin_files]
         (sys.stderr if args.json else sys.stdout).write(
             f"wrote into {args.out}/: {', '.join(written)}\n")
-    if not outcome.ok:
-        sys.stderr.write(f"spacer-xcheck simulate: solver failure: {outcome.trajectory.message}; "
-                         f"static: {outcome.static_message}\n")
-        return EXIT_SOLVER_FAILURE
-    return EXIT_OK
+    failed = [o for o in (outcome, twin) if o is not None and not o.ok]
+    for o in failed:
+        sys.stderr.write(f"spacer-xcheck simulate: solver failure "
+                         f"({o.scene['model.formulation']}): {o.trajectory.message}; "
+                         f"static: {o.static_message}\n")
+    return EXIT_SOLVER_FAILURE if failed else EXIT_OK
+

@@ -30,7 +30,9 @@ from comparison.engines import ENGINES, MethodSpec
 from comparison.formulation_agreement import FormulationPair, compare_formulations
 from comparison.store import RunRecord, Store
 from comparison.sweep import SweepResult, plan, run_sweep
+from comparison.line_statics import line_statics
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
+from reference.conductors import line_label
 from reference.sampling import IMPACT_PEAK_END_S
 from reference.scene import Scene, preset
 
@@ -78,6 +80,85 @@ VARIANTS = (LUMPED,) + tuple(Variant(f"span, {layout}, {damping}", "span", posit
                              for layout, positions in LAYOUTS.items() for damping in DAMPINGS)
 """Every model of the study; the first span one (one spacer, lumped-equivalent damping)
 isolates the lumping itself."""
+
+
+# ----------------------------------------------------------------------------- coverage
+
+@dataclass(frozen=True)
+class Coverage:
+    """What a set of the study's scenes spans: the range its findings can speak for.
+
+    Attributes
+    ----------
+    lines : tuple of str
+        The lines (:func:`reference.conductors.line_label`: conductor and span).
+    bundles : tuple of str
+    ranges : dict
+        Quantity in words -> (lowest, highest) over the scenes: ice thickness [mm], span
+        length [m], Delta f [m], bare tension [% RTS].
+    """
+
+    lines: tuple[str, ...]
+    bundles: tuple[str, ...]
+    ranges: dict
+
+    def describe(self) -> str:
+        """``"Bersfort (...), span 200 m; twin, triple, quad; ice thickness 10-60 mm, ..."``."""
+        parts = [f"{name} {_range(name, lo, hi)}" for name, (lo, hi) in self.ranges.items()]
+        return f"{'; '.join(self.lines)}; {', '.join(self.bundles)}; " + ", ".join(parts)
+
+    def outside(self, scene: Scene) -> list[str]:
+        """Where ``scene`` lies outside: one phrase per quantity, ``"Δf 3.00 m (covered
+        0.23-2.06 m)"``; the bundle and the conductor when the study had neither."""
+        out = []
+        for name, value in _quantities(scene).items():
+            lo, hi = self.ranges[name]
+            # 0.5 % slack: a scene of the study's own grid must never lie "outside" it.
+            if not lo * 0.995 <= value <= hi * 1.005:
+                out.append(f"{name} {_number(name, value)} (covered {_range(name, lo, hi)})")
+        if scene.bundle not in self.bundles:
+            out.append(f"bundle {scene.bundle} (covered {', '.join(self.bundles)})")
+        conductor = line_label(scene).rsplit(", span", 1)[0]
+        if not any(line.startswith(conductor + ", span") for line in self.lines):
+            out.append(f"conductor {conductor} (covered {'; '.join(self.lines)})")
+        return out
+
+
+def _quantities(scene: Scene) -> dict[str, float]:
+    statics = line_statics(scene)
+    return {"ice thickness": 1000.0 * scene["ice.thickness"],
+            "span length": float(scene["span.length"]),
+            "Δf": statics["sag_difference_m"],
+            "bare tension": statics["bare_tension_rts_percent"]}
+
+
+_FORMATS = {"ice thickness": ("{:.0f}", " mm"), "span length": ("{:.0f}", " m"),
+            "Δf": ("{:.2f}", " m"), "bare tension": ("{:.1f}", " % RTS")}
+
+
+def _number(name: str, value: float, unit: bool = True) -> str:
+    fmt, suffix = _FORMATS[name]
+    return fmt.format(value) + (suffix if unit else "")
+
+
+def _range(name: str, lo: float, hi: float) -> str:
+    a, b = _number(name, lo, unit=False), _number(name, hi)
+    return b if _number(name, lo) == b else f"{a}-{b}"
+
+
+def coverage(scenes: Sequence[Scene]) -> Coverage:
+    """The :class:`Coverage` of the scenes (each lumped for its statics: milliseconds)."""
+    values = [_quantities(s) for s in scenes]
+    ranges = {name: (min(v[name] for v in values), max(v[name] for v in values))
+              for name in values[0]}
+    return Coverage(tuple(dict.fromkeys(line_label(s) for s in scenes)),
+                    tuple(dict.fromkeys(s.bundle for s in scenes)), ranges)
+
+
+def paper_coverage() -> Coverage:
+    """The coverage of the study's default grid: the paper's line, its 18 scenes."""
+    return coverage([LUMPED.scene(b, t, 0) for b, t in paper_grid(PAPER_BUNDLES,
+                                                                    PAPER_THICKNESSES_MM)])
 
 
 def spec_for(variant: Variant, t_end: float | None) -> MethodSpec:
