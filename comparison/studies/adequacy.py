@@ -107,6 +107,22 @@ class Coverage:
         parts = [f"{name} {_range(name, lo, hi)}" for name, (lo, hi) in self.ranges.items()]
         return f"{'; '.join(self.lines)}; {', '.join(self.bundles)}; " + ", ".join(parts)
 
+    def beyond(self, other: "Coverage") -> list[str]:
+        """Where the scenes of ``other`` reach beyond this coverage: one phrase per quantity,
+        ``"Δf 1.05-3.69 m (covered 0.23-2.00 m)"``, then the bundles and lines it lacks."""
+        out = []
+        for name, (lo, hi) in other.ranges.items():
+            a, b = self.ranges[name]
+            if lo < a * 0.995 or hi > b * 1.005:
+                out.append(f"{name} {_range(name, lo, hi)} (covered {_range(name, a, b)})")
+        extra = [b for b in other.bundles if b not in self.bundles]
+        if extra:
+            out.append(f"bundle {', '.join(extra)} (covered {', '.join(self.bundles)})")
+        lines = [line for line in other.lines if line not in self.lines]
+        if lines:
+            out.append(f"line {'; '.join(lines)} (covered {'; '.join(self.lines)})")
+        return out
+
     def outside(self, scene: Scene) -> list[str]:
         """Where ``scene`` lies outside: one phrase per quantity, ``"Δf 3.00 m (covered
         0.23-2.06 m)"``; the bundle and the conductor when the study had neither."""
