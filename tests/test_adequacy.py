@@ -84,3 +84,38 @@ def test_full_adequacy_study(capsys, tmp_path):
     n20, n40 = by[(main, "quad", "30", "20")], by[(main, "quad", "30", "40")]
     assert abs(float(n20["max_rotation_deg"]) - float(n40["max_rotation_deg"])) < 1.0
     assert abs(float(n20["max_spacer_force_N"]) / float(n40["max_spacer_force_N"]) - 1) < 0.03
+
+
+SHORT = ("--segments", "8", "--check-segments", "12", "--span-t-end", "0.4",
+         "--lumped-t-end", "0.4", "--workers", "1", "--no-progress")
+
+
+def test_adequacy_on_your_own_line_says_what_it_covered(capsys, tmp_path):
+    code, out, err = run_cli(capsys, "adequacy", "--scenario", "docs/examples/drake_line.toml",
+                             "--set", "ice.thickness=20mm", "--out", str(tmp_path), *SHORT)
+    assert code == 0, err
+    # The line's own bundle at the (set) ice thickness: 1 lumped + 4 span + 4 at N = 12.
+    assert out.startswith("9 runs (9 computed, 0 from the store)")
+    rows = list(csv.DictReader(open(tmp_path / "adequacy.csv")))
+    assert {(r["bundle"], r["ice_mm"]) for r in rows} == {("quad", "20")}
+    report = (tmp_path / "adequacy.md").read_text()
+    assert ("Scenes: Drake (ACSR 26/7), span 400 m; quad; ice thickness 20 mm, span length "
+            "400 m") in report
+    # Outside the paper's study: the 400 m span and the Δf of this line at 20 mm.
+    assert "lie outside the range of the paper's study" in report
+    assert "span length 400 m (covered 200 m)" in report and "(covered 0.23-2.00 m)" in report
+    assert "| option scenario | docs/examples/drake_line.toml |" in report
+    assert "Judged on the paper's sweep only" in report            # no claims on one scene
+    store = Store(tmp_path / "store")     # every run is of the scenario's line
+    assert {store.get(k).scene["span.length"] for k in store.keys()} == {400.0}
+
+
+def test_the_paper_grid_lies_inside_its_own_coverage(tmp_path):
+    from comparison.output.adequacy_report import coverage_blocks
+
+    result = study.run_adequacy(["quad"], [20.0], store=Store(tmp_path), segments=8,
+                                check_segments=12, check_thicknesses_mm=(), span_t_end=0.2,
+                                lumped_t_end=0.2, workers=1, progress=False)
+    (_, (_, text)) = coverage_blocks(result)
+    assert "lie inside the range of the paper's study" in text
+    assert result.coverage().ranges["span length"] == (200.0, 200.0)

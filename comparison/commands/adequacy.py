@@ -8,6 +8,11 @@ adequacy.csv, the figures, adequacy.md and adequacy.html into --out; reproduce t
 findings when run into the same directory.  Same store, resume, --workers and --scheduler as
 the other sweeps.  Exit 0 when every run finished (the findings are the answer, not an exit
 code), 3 if a run failed, 2 on bad input.
+
+``--scenario FILE [--set KEY=VALUE ...]`` studies your own line instead of the paper's: by
+default its own bundle at its own ice thickness (``--bundles``/``--thicknesses`` widen the
+grid); the report says what the study covered and where it lies outside the range of the
+paper's study the project's findings come from.
 """
 
 from __future__ import annotations
@@ -16,10 +21,11 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 from comparison.commands.common import (add_execution_arguments, add_output_arguments, bundle_list,
-                                        check_positive_flags, check_workers, sweep_executor,
-                                        thickness_list)
+                                        check_positive_flags, check_workers, scene_from_args,
+                                        sweep_executor, thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE, ArgumentError
 from comparison.store import Store
 from comparison.studies import adequacy as study
@@ -33,17 +39,24 @@ def register(sub) -> None:
                                         "where does the lumped model hold?",
                        description=__doc__.splitlines()[0])
     add_output_arguments(p)
-    p.add_argument("--bundles", default=",".join(PAPER_BUNDLES), help="comma-separated (default all)")
-    p.add_argument("--thicknesses", default=",".join(map(str, PAPER_THICKNESSES_MM)),
-                   help="radial ice thicknesses [mm], comma-separated (default 10,...,60)")
+    p.add_argument("--scenario", metavar="FILE.toml",
+                   help="study this line (scenario file) instead of the paper's; default grid: "
+                        "its bundle at its ice thickness")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key of the line (repeatable), as in simulate")
+    p.add_argument("--bundles", help="comma-separated (default all three; with --scenario its "
+                                     "own bundle)")
+    p.add_argument("--thicknesses",
+                   help="radial ice thicknesses [mm], comma-separated (default 10,...,60; with "
+                        "--scenario its own)")
     p.add_argument("--segments", type=int, default=study.SEGMENTS,
                    help=f"links per chain of the span runs (default {study.SEGMENTS}; a multiple "
                         "of 4 for the three-spacer layout)")
     p.add_argument("--check-segments", type=int, default=study.CHECK_SEGMENTS,
                    help=f"links per chain of the discretisation check (default {study.CHECK_SEGMENTS})")
     p.add_argument("--check-thicknesses",
-                   default=",".join(f"{t:g}" for t in study.CHECK_THICKNESS_MM),
-                   help="ice thicknesses [mm] of the discretisation check (default 30)")
+                   help="ice thicknesses [mm] of the discretisation check (default 30; with "
+                        "--scenario the first of the grid)")
     p.add_argument("--span-t-end", type=float, default=study.SPAN_T_END_S,
                    help=f"end time of the span runs [s] (default {study.SPAN_T_END_S:g})")
     p.add_argument("--lumped-t-end", type=float,
@@ -59,16 +72,35 @@ def _check_segments(name: str, n: int) -> None:
                             "layout puts spacers at 0.25, 0.5 and 0.75 L, each on a node")
 
 
+def _base_scene(args: argparse.Namespace):
+    """The line of --scenario with --set applied (None: the paper's line, the presets).
+
+    ``--set`` without ``--scenario`` changes the paper's line: the first bundle's preset.
+    """
+    if not args.scenario and not args.set:
+        return None
+    first = (args.bundles or PAPER_BUNDLES[0]).split(",")[0].strip()
+    return scene_from_args(SimpleNamespace(scenario=args.scenario, set=args.set, ice_mm=None,
+                                           bundle=None if args.scenario else first))
+
+
 def main(args: argparse.Namespace) -> int:
     """Sweep, judge, plot, report; exit 3 if a run failed."""
-    bundles, thicknesses = bundle_list(args.bundles), thickness_list(args.thicknesses)
-    checks = thickness_list(args.check_thicknesses)
+    base = _base_scene(args)
+    own_bundle = (base.bundle,) if base is not None else PAPER_BUNDLES
+    own_ice = (1000.0 * base["ice.thickness"],) if base is not None else PAPER_THICKNESSES_MM
+    bundles = bundle_list(args.bundles or ",".join(own_bundle))
+    thicknesses = thickness_list(args.thicknesses or ",".join(f"{t:g}" for t in own_ice))
+    default_checks = ((thicknesses[0],) if base is not None else study.CHECK_THICKNESS_MM)
+    checks = thickness_list(args.check_thicknesses
+                            or ",".join(f"{t:g}" for t in default_checks))
     _check_segments("segments", args.segments)
     _check_segments("check-segments", args.check_segments)
     check_positive_flags(args, ("span_t_end", "lumped_t_end", "timeout"))
     check_workers(args)
     for variant in study.VARIANTS:   # scene keys checked before any run starts
-        variant.scene(bundles[0], thicknesses[0], args.segments)
+        for bundle in bundles:
+            variant.scene(bundle, thicknesses[0], args.segments, base)
     preset(bundles[0])
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -79,8 +111,10 @@ def main(args: argparse.Namespace) -> int:
             bundles, thicknesses, store=store, segments=args.segments,
             check_segments=args.check_segments, check_thicknesses_mm=checks,
             span_t_end=args.span_t_end, lumped_t_end=args.lumped_t_end, timeout=args.timeout,
-            workers=args.workers, progress=False if args.no_progress else None)
-    info = {"option bundles": ",".join(bundles),
+            workers=args.workers, progress=False if args.no_progress else None, base=base)
+    info = {"option scenario": args.scenario or "none (the paper's line)",
+            "option set": " ".join(args.set) or "none",
+            "option bundles": ",".join(bundles),
             "option thicknesses [mm]": ",".join(f"{t:g}" for t in thicknesses),
             "option segments": args.segments, "option check segments": args.check_segments,
             "option check thicknesses [mm]": ",".join(f"{t:g}" for t in result.check_thicknesses),

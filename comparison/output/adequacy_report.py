@@ -14,9 +14,11 @@ import math
 from pathlib import Path
 
 from comparison.files import atomic_text, write_atomic
+from comparison.output.assumptions import assumptions_blocks
 from comparison.output.document import write_document
 from comparison.output.plots import adequacy as plots
-from comparison.studies.adequacy import JUDGED, LUMPED, SPAN_T_END_S, VARIANTS, Adequacy, findings
+from comparison.studies.adequacy import (JUDGED, LUMPED, SPAN_T_END_S, VARIANTS, Adequacy,
+                                         findings, paper_coverage)
 from comparison.studies.claims import claims
 
 METRICS = (
@@ -40,6 +42,31 @@ THETA_FIGURE = "adequacy_theta_along_span.png"
 SUMMARY_FILE = "adequacy_summary.json"
 """Read by the reproduction report (:func:`reproduction_section`)."""
 OVERLAY_SCENES = (("quad", 30.0), ("twin", 30.0))
+"""The overlay's scenes; a study with neither (a user's line) overlays its first two scenes."""
+
+
+def overlay_scenes(result: Adequacy) -> tuple[tuple[str, float], ...]:
+    """:data:`OVERLAY_SCENES` that are in the grid, else the grid's first two scenes."""
+    inside = tuple(s for s in OVERLAY_SCENES if s in result.grid)
+    return inside or tuple(result.grid[:2])
+
+
+def coverage_blocks(result: Adequacy) -> list:
+    """What the study covered, and where it lies outside the paper's study (the range the
+    project's published findings come from)."""
+    mine, paper = result.coverage(), paper_coverage()
+    beyond = paper.beyond(mine)
+    if beyond:
+        verdict = ("These scenes lie outside the range of the paper's study, where the "
+                   "project's published findings come from, in " + "; ".join(beyond)
+                   + ": read the findings below, not those, for this line.")
+    else:
+        verdict = "These scenes lie inside the range of the paper's study (" \
+                  + paper.describe() + ")."
+    return [("h", 2, "What this study covered"),
+            ("p", f"Scenes: {mine.describe()}. {verdict} Each finding speaks for these scenes "
+                  "only; a line, bundle or ice thickness outside them needs its own run "
+                  "(spacer-xcheck adequacy --scenario FILE [--set KEY=VALUE] [--thicknesses ...]).")]
 
 
 def _fmt(value: float, scale: float) -> str:
@@ -119,8 +146,9 @@ def write_adequacy(result: Adequacy, out_dir: Path, info: dict) -> list[str]:
     """
     for file, key, ylabel, title, scale, limits in FIGURES:
         plots.plot_metric(result, out_dir / file, key, ylabel, title, scale, limits)
-    plots.plot_history_overlay(result, out_dir / HISTORY_FIGURE, OVERLAY_SCENES)
-    plots.plot_theta_along_span(result, out_dir / THETA_FIGURE, OVERLAY_SCENES)
+    overlay = overlay_scenes(result)
+    plots.plot_history_overlay(result, out_dir / HISTORY_FIGURE, overlay)
+    plots.plot_theta_along_span(result, out_dir / THETA_FIGURE, overlay)
     write_adequacy_csv(result, out_dir / "adequacy.csv")
     words = findings(result)
     tol = result.tolerances
@@ -139,22 +167,30 @@ def write_adequacy(result: Adequacy, out_dir: Path, info: dict) -> list[str]:
                "against the lumped run of the scene). Amplitudes are not compared: the lumped "
                "model measures them from each cable's own equilibrium, the span from the iced "
                "statics of the clamped nodes."),
+         *coverage_blocks(result),
          ("h", 2, "Findings"), ("list", words)]
     for key, title, unit, scale in METRICS:
         header, rows = metric_table(result, key, scale)
         b += [("h", 2, f"{title} [{unit}]"), ("table", header, rows)]
-    header, rows, detail = _claims_table(result)
-    b += [("h", 2, "The paper's claims (docs/model.md §11) in each model"), ("table", header, rows),
-          ("list", detail), ("h", 2, "Figures")]
+    b.append(("h", 2, "The paper's claims (docs/model.md §11) in each model"))
+    if result.base is None:
+        header, rows, detail = _claims_table(result)
+        b += [("table", header, rows), ("list", detail)]
+    else:   # the claims are about the paper's line and grid, not about a user's line
+        b.append(("p", "Judged on the paper's sweep only (spacer-xcheck adequacy without "
+                       "--scenario): the claims are about the paper's line."))
+    b.append(("h", 2, "Figures"))
     for file, *_rest, title, _scale, _limits in FIGURES:
         b.append(("img", file, title))
-    b += [("img", HISTORY_FIGURE, "Time histories at 30 mm, first 3 s: rotation at the "
+    at = ", ".join(f"{bundle} {mm:g} mm" for bundle, mm in overlay)
+    b += [("img", HISTORY_FIGURE, f"Time histories ({at}), first 3 s: rotation at the "
                                   "(reporting) spacer and its most loaded member"),
-          ("img", THETA_FIGURE, "Max |θ| of every cross-section along the span at 30 mm (a "
+          ("img", THETA_FIGURE, f"Max |θ| of every cross-section along the span ({at}; a "
                                 "section without a spacer is untied: see the fit residual in "
                                 "the store)"),
           ("h", 2, "Cost per run (wall time, this sweep's processes)"),
           ("table", ["variant", "N", "runs", "median [s]", "max [s]"], _costs(result)),
+          *assumptions_blocks([r.scene for r in result.runs.values()]),
           ("h", 2, "Settings"), ("table", ["item", "value"], [[k, v] for k, v in info.items()])]
     write_document(out_dir, "adequacy", b, "Adequacy of the lumped model")
     summary = {"findings": words, "figures": [f[0] for f in FIGURES] + [HISTORY_FIGURE, THETA_FIGURE]}

@@ -66,11 +66,20 @@ class Variant:
     positions: tuple[float, ...] = ()
     damping: str = ""
 
-    def scene(self, bundle: str, ice_mm: float, segments: int) -> Scene:
-        """The variant's scene of (bundle, ice thickness) at ``segments`` links."""
-        scene = preset(bundle).with_({"ice.thickness": ice_mm / 1000.0})
+    def scene(self, bundle: str, ice_mm: float, segments: int, base: Scene | None = None) -> Scene:
+        """The variant's scene of (bundle, ice thickness) at ``segments`` links.
+
+        ``base`` is the line (a scenario with its ``--set`` changes; default the bundle's
+        preset, the paper's line); a bundle other than its own takes that bundle's bottom
+        subconductor as the shedding one (:meth:`reference.scene.Scene.with_`).
+        """
+        if base is None:
+            scene = preset(bundle)
+        else:
+            scene = base if base.bundle == bundle else base.with_(bundle=bundle)
+        scene = scene.with_({"ice.thickness": ice_mm / 1000.0})
         if self.formulation == "lumped":
-            return scene
+            return scene.with_({"model.formulation": "lumped"})
         return scene.with_({"model.formulation": "span", "span.segments": segments,
                             "spacer.positions": self.positions, "model.span_damping": self.damping})
 
@@ -210,6 +219,11 @@ class Adequacy:
     pairs: dict
     sweep: SweepResult
     tolerances: Tolerances
+    base: Scene | None = None
+
+    def coverage(self) -> Coverage:
+        """What this study's scenes span (its lumped scenes: the line, bundles, ranges)."""
+        return coverage([LUMPED.scene(b, t, 0, self.base) for b, t in self.grid])
 
     def record(self, variant: str, bundle: str, ice_mm: float, check: bool = False):
         """The run of a variant and scene (the N check if ``check``), or None."""
@@ -239,7 +253,8 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
                  span_t_end: float = SPAN_T_END_S, lumped_t_end: float | None = None,
                  timeout: float | None = None, workers: int | None = None,
                  progress: bool | None = None,
-                 tolerances: Tolerances = ADEQUACY_TOLERANCES) -> Adequacy:
+                 tolerances: Tolerances = ADEQUACY_TOLERANCES,
+                 base: Scene | None = None) -> Adequacy:
     """Run every variant on the grid (and the N check), judge each span variant against lumped.
 
     Parameters
@@ -257,6 +272,8 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
         End time of the lumped runs [s] (default: the engine's, 60 s).
     timeout : float, optional
         Wall-clock limit per run [s].
+    base : Scene, optional
+        The line to study (a scenario file's scene); default the paper's (the bundle presets).
     """
     grid = tuple(paper_grid(bundles, thicknesses_mm))
     checks = tuple(float(t) for t in check_thicknesses_mm if float(t) in {t for _, t in grid})
@@ -271,7 +288,7 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
             for n in sizes:
                 if n == check_segments and t not in checks:
                     continue
-                scene = variant.scene(b, t, n)
+                scene = variant.scene(b, t, n, base)
                 jobs.append((variant.name, b, t, n))
                 tasks += plan([scene], [spec])
     sweep = run_sweep(tasks, store, workers=workers, progress=progress)
@@ -279,12 +296,12 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
     pairs = {}
     for variant in VARIANTS[1:]:
         for b, t in grid:
-            base, other = runs[(LUMPED.name, b, t, 0)], runs[(variant.name, b, t, segments)]
-            if base.status == "success" and other.status == "success":
+            lumped, other = runs[(LUMPED.name, b, t, 0)], runs[(variant.name, b, t, segments)]
+            if lumped.status == "success" and other.status == "success":
                 pairs[(variant.name, b, t)] = compare_formulations(
-                    (base.label, "lumped", base.metrics, base.histories),
+                    (lumped.label, "lumped", lumped.metrics, lumped.histories),
                     (other.label, "span", other.metrics, other.histories), tolerances)
-    return Adequacy(grid, segments, check_segments, checks, runs, pairs, sweep, tolerances)
+    return Adequacy(grid, segments, check_segments, checks, runs, pairs, sweep, tolerances, base)
 
 
 # ----------------------------------------------------------------------------- findings
