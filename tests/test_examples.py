@@ -40,3 +40,18 @@ def test_example_runs_and_passes_its_check(path, tmp_path):
     checks = [line for line in done.stdout.splitlines() if line.startswith("check: ")]
     assert len(checks) == 1 and checks[0].endswith(" OK"), done.stdout
     assert not list(tmp_path.iterdir()), "an example wrote files into its working directory"
+
+
+def test_a_lesson_runs_as_a_notebook(monkeypatch):
+    # The README's notebook line (the `notebooks` extra): jupytext makes the notebook, nbclient
+    # runs it on the ipykernel kernel; skipped where the extra is not installed.
+    jupytext = pytest.importorskip("jupytext")
+    nbclient = pytest.importorskip("nbclient")
+    pytest.importorskip("ipykernel")
+    monkeypatch.setenv("SPACER_EXAMPLE_T_END", "2")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    notebook = jupytext.read(ROOT / "examples" / "01_one_mass_cable_spring.py")
+    nbclient.NotebookClient(notebook, kernel_name="python3",
+                            resources={"metadata": {"path": str(ROOT)}}).execute()
+    printed = "".join(o.get("text", "") for c in notebook.cells for o in c.get("outputs", []))
+    assert "check: small-amplitude frequency" in printed and printed.rstrip().endswith("OK")
