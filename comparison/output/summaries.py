@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from comparison.design import design_checks
+from comparison.studies.observed_order import observed_orders
 from comparison.output.assumptions import assumptions_blocks
 from comparison.output.document import write_document
 from comparison.output.study_files import DISPLAY_UNITS, key_header, shown_value
@@ -145,8 +146,9 @@ def work_precision_blocks(result: WorkPrecisionResult) -> list[tuple]:
               "below the integration error.  The multibody adaptive methods are swept over "
               "their tolerance with the fine phase off; the engine's default fine phase "
               "(first 0.1 s at steps <= 1e-4 s) is a separate dotted line."),
-        ("img", f"work_precision_{stem}.png", "Wall time against relative error, one panel per "
-                "error measure; colour = method family, marker = engine, star = default"),
+        ("img", f"work_precision_{stem}.png", "CPU time (wall time for records without one) "
+                "against relative error, one panel per error measure; colour = method family, "
+                "marker = engine, star = default; the machine and its load under the legend"),
         ("img", f"convergence_{stem}.png", "Error against requested rtol, adaptive methods"),
         ("img", f"implementations_{stem}.png", "Implementation comparison (Jacobian, user "
                 "functions)"),
@@ -159,6 +161,7 @@ def work_precision_blocks(result: WorkPrecisionResult) -> list[tuple]:
         ("p", verdict + (f" Static rotation is not charted: over all {len(static)} successful "
                          f"points its largest error is {max(static):.1e} (round-off agreement)."
                          if static else "")),
+        *order_blocks(result),
         ("h", 2, "Cheapest method per peak-force accuracy"),
         ("table", CHEAPEST_HEADER, cheapest_rows([result])),
         ("h", 2, f"Failed points ({len(failed)} of {len(result.points)}; kept with NaN errors)"),
@@ -170,6 +173,51 @@ def work_precision_blocks(result: WorkPrecisionResult) -> list[tuple]:
         ("h", 2, "Machine"),
         ("table", ["item", "value"], machine_rows(result.machine)),
     ]
+
+
+def _orders(values) -> str:
+    return ", ".join("–" if math.isnan(v) else f"{v:.1f}" for v in values)
+
+
+def order_blocks(result: WorkPrecisionResult) -> list[tuple]:
+    """Each fixed-step method's observed order per measure, and why a peak-force error stalls
+    (:mod:`comparison.studies.observed_order`)."""
+    rows = observed_orders(result)
+    if not rows:
+        return []
+    labels = result.measures
+    table = [[r.label, labels[r.measure], ", ".join(f"{h:g}" for h in r.steps),
+              ", ".join(f"{e:.2g}" for e in r.errors), _orders(r.pair_orders),
+              "–" if math.isnan(r.fitted_order) else f"{r.fitted_order:.2f}",
+              "; ".join(f"{a:g} → {b:g}" for a, b in r.sign_changes) or "none"]
+             for r in rows]
+    stalls = [f"{r.label}: the signed {labels[r.measure]} error changes sign between h = "
+              + " and ".join(f"{a:g} and {b:g} s" for a, b in r.sign_changes)
+              for r in rows if r.sign_changes]
+    why = ("Why a peak-force error can stall while the RMS error keeps falling: the peak force "
+           "is one value of a short impact spike, and its error is signed (the run's peak minus "
+           "the reference's). Where it changes sign between two steps (last column), its "
+           "magnitude passes through zero in between: the step nearer the crossing is accurate "
+           "by cancellation, so the next halving seems to stall or even to grow although the "
+           "method converges (the pair orders past the crossing show it). Below the "
+           "noise floor the converged reference, not the method, limits the error (those pairs "
+           "are –). The RMS state error integrates over the whole run and has no such crossing.")
+    unexplained = [f"{r.label}, {labels[r.measure]}: pair order {p:.1f} between h = {a:g} and "
+                   f"{b:g} s with no sign change"
+                   for r in rows if r.measure == "peak_force"
+                   for p, a, b in zip(r.pair_orders, r.steps, r.steps[1:])
+                   if p < 0.5 and (a, b) not in r.sign_changes]
+    return [("h", 2, "Observed order of the fixed-step methods"),
+            ("p", "Order between neighbouring steps p = log(e_1/e_2) / log(h_1/h_2); fitted: "
+                  "slope of log e against log h over the resolved points (error above the "
+                  "noise floor). Steps and errors from the largest step down."),
+            ("table", ["method", "measure", "steps h [s]", "relative errors", "pair orders",
+                       "fitted order", "signed error changes sign"], table),
+            ("p", why),
+            ("list", stalls or ["No signed error changes sign between neighbouring steps."]),
+            ("p", "Stalls of the peak-force error (pair order below 0.5) that no sign change "
+                  "explains, so something else limits them (not found here): "
+                  + ("; ".join(unexplained) if unexplained else "none") + ".")]
 
 
 def work_precision_overall_blocks(results) -> list[tuple]:

@@ -106,16 +106,17 @@ def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool,
         style = _line_style(line)
         good = [p for p in pts if p.ok and math.isfinite(p.errors[measure])]
         xs = [max(p.errors[measure], floor) for p in good]
-        ys = [p.time_s for p in good]
+        ys = [chart_time(p, result) for p in good]
         ax.plot(xs, ys, markersize=5, linewidth=1.4, **style)
         # Below the reference's noise floor an error is not resolved: an open marker at the
         # floor means "at or below".
         for x, p in zip(xs, good):
             if p.errors[measure] < floor:
-                ax.plot(x, p.time_s, linestyle="none", marker=style["marker"], markersize=5,
+                ax.plot(x, chart_time(p, result), linestyle="none", marker=style["marker"],
+                        markersize=5,
                         markerfacecolor="white", markeredgecolor=style["color"])
             if p.is_default:
-                ax.plot(x, p.time_s, linestyle="none", marker="*", markersize=16,
+                ax.plot(x, chart_time(p, result), linestyle="none", marker="*", markersize=16,
                         markerfacecolor="none", markeredgecolor="black", markeredgewidth=1.2)
         if good:
             method_labels.append(LabelRequest(_short_label(line, shared), (xs[-1], ys[-1]),
@@ -125,8 +126,8 @@ def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool,
             step_labels += [LabelRequest(f"{good[i].value:g}", (xs[i], ys[i]), style["color"], 6.0,
                                          _neighbour(xs, ys, i)) for i in ends]
         for p in pts:
-            if not p.ok and math.isfinite(p.time_s):
-                ax.plot(1.0, p.time_s, FAILURE_MARKERS.get(p.status, "*"), color=style["color"],
+            if not p.ok and math.isfinite(chart_time(p, result)):
+                ax.plot(1.0, chart_time(p, result), FAILURE_MARKERS.get(p.status, "*"), color=style["color"],
                         markersize=8, markeredgecolor="black", markeredgewidth=0.6,
                         transform=edge, clip_on=False)
                 failures[p.status] = failures.get(p.status, 0) + 1
@@ -135,6 +136,29 @@ def _draw_lines(ax, result, measure: str, lines, *, label_steps: bool,
     ax.grid(True, which="major", alpha=0.3)
     ax.axvline(floor, color="0.5", linestyle=":", linewidth=1)
     return failures, method_labels, step_labels
+
+
+def uses_cpu_time(result) -> bool:
+    """The chart's time axis is CPU time when every point has one (records made before the
+    worker's CPU time was kept have only wall time: then the whole chart is wall time)."""
+    return all(math.isfinite(p.cpu_s) for p in result.points if p.line.role == "main")
+
+
+def chart_time(point, result) -> float:
+    """A point's time on the chart [s]: its CPU time (min of runs, build, integration and
+    static solve), which other jobs on the machine hardly change, else its wall time."""
+    return point.cpu_s if uses_cpu_time(result) else point.time_s
+
+
+def machine_note(result) -> str:
+    """The machine and its load on the chart: CPU, cores, load average at start and end."""
+    start, end = result.machine.get("start", {}), result.machine.get("end", {})
+    if not start:
+        return "machine not recorded"
+    load = "load average (1, 5, 15 min)"
+    return (f"{start.get('CPU', '?')}, {start.get('cores (logical / usable)', '?')} cores; "
+            f"load {start.get(load, '?')} at the start, {end.get(load, '?')} at the end "
+            f"({start.get('time (UTC)', '')} UTC)")
 
 
 def _neighbour(xs, ys, i: int):
@@ -185,7 +209,8 @@ def _title(result) -> str:
 
 
 def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
-    """Wall time (y, log) against relative error (x, log): one panel per error measure.
+    """CPU time (y, log; wall time for records without one) against relative error (x, log):
+    one panel per error measure, the machine and its load under the legend.
 
     Both engines on the same axes: colour = method family (:data:`FAMILIES`, Okabe-Ito), marker
     = engine, each line labelled with its method at its smallest rtol or step, fixed-step lines
@@ -209,13 +234,17 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
             failures[k] = max(failures.get(k, 0), n)
         ax.set_xlabel(f"relative error of {result.measures[measure]} [-]")
         ax.set_title(result.measures[measure], fontsize=11)
-    axes[0][0].set_ylabel("wall time of the integration, min of runs [s]")
+    axes[0][0].set_ylabel("CPU time of the run (build, integration, static solve), min of "
+                          "runs [s]" if uses_cpu_time(result) else
+                          "wall time of the integration, min of runs [s]")
     families = [f for f in FAMILIES if any(_family(l.method)[0] == f for l in lines)]
     engines = [e for e in ENGINE_MARKERS if any(l.engine == e for l in lines)]
     fig.legend(handles=_legend_handles(failures, engines, families), loc="lower center",
                ncol=3, fontsize=8.5, frameon=False)
     fig.suptitle("Work-precision: " + _title(result), fontsize=12, y=0.985)
     fig.text(0.5, 0.945, _step_note(result, lines), ha="center", fontsize=9, color="0.25")
+    fig.text(0.5, 0.005, "Machine: " + machine_note(result), ha="center", fontsize=8,
+             color="0.25")
     fig.tight_layout(rect=(0, 0.14, 1, 0.94))
     for ax, requests in zip(axes[0], labels):  # after the layout: placing is in display units
         place_labels(ax, requests)
