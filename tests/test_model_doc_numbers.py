@@ -1,0 +1,33 @@
+"""The measured values docs/model.md states as the project's (where the specification's ranges
+were off) are what the model computes."""
+
+import pytest
+
+from reference.lumping import lump
+from reference.lumping_summary import damping_ratios
+from reference.scene import preset
+
+
+def _quad(mm, **changes):
+    return lump(preset("quad").with_({"ice.thickness": mm / 1000, **changes}))
+
+
+def test_catenary_sag_difference_against_the_parabola():
+    ratios = [_quad(mm, **{"model.cable_law": "catenary"}).sag_difference
+              / _quad(mm).sag_difference - 1 for mm in (10, 20, 30, 40, 50, 60)]
+    # docs/model.md §14: "Δf 0.762-0.798 % larger (0.798 % at 10 mm)"
+    assert 100 * min(ratios) == pytest.approx(0.762, abs=5e-4)
+    assert 100 * max(ratios) == pytest.approx(0.798, abs=5e-4) == pytest.approx(100 * ratios[0])
+
+
+def test_damping_ratios_of_the_lumped_masses_at_30mm():
+    system = _quad(30)
+    x, z = damping_ratios(system)
+    bare = system.shed_index
+    iced = [i for i in range(system.n) if i != bare]
+    # docs/model.md §14: 27.3 % to 45.2 % iced, 39.4 % to 71.3 % bare.
+    assert [round(100 * z[iced[0]], 1), round(100 * x[iced[0]], 1)] == [27.3, 45.2]
+    assert [round(100 * z[bare], 1), round(100 * x[bare], 1)] == [39.4, 71.3]
+    text = open("docs/model.md", encoding="utf-8").read()
+    assert "27.3 % (vertical) to 45.2 % (transverse)" in text and "39.4 % to 71.3 %" in text
+    assert "0.762-0.798 % larger" in text
