@@ -17,7 +17,7 @@ def test_catenary_sag_difference_against_the_parabola():
               / _quad(mm).sag_difference - 1 for mm in (10, 20, 30, 40, 50, 60)]
     # docs/model.md §14: "Δf 0.762-0.798 % larger (0.798 % at 10 mm)"
     assert 100 * min(ratios) == pytest.approx(0.762, abs=5e-4)
-    assert 100 * max(ratios) == pytest.approx(0.798, abs=5e-4) == pytest.approx(100 * ratios[0])
+    assert max(ratios) == ratios[0] and 100 * ratios[0] == pytest.approx(0.798, abs=5e-4)
 
 
 def test_damping_ratios_of_the_lumped_masses_at_30mm():
