@@ -70,7 +70,8 @@ def outcome_record(outcome: RunOutcome) -> dict:
 
 def _table(record: dict) -> str:
     lines = [f"{record['bundle']} bundle, ice {record['ice.thickness'] * 1000:g} mm, "
-             f"{record['engine']}:{record['method']}  ({record['status']}: {record['message']})"]
+             f"{record['model.formulation']} formulation, {record['engine']}:{record['method']}  "
+             f"({record['status']}: {record['message']})"]
     for key in record["metric_keys"]:
         value = record[key]
         if isinstance(value, list):  # a span extra along the span or per spacer
