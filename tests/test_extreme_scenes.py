@@ -94,4 +94,4 @@ def test_runaway_run_is_stopped_by_the_wall_clock_limit(capsys):
                              "--timeout", "0.5", "--json")
     record = json.loads(out)
     assert code == 3 and record["status"] == "timeout"
-    assert err.startswith("spacer-xcheck simulate: solver failure:") and err.count("\n") == 1
+    assert err.startswith("spacer-xcheck simulate: solver failure (lumped):") and err.count("\n") == 1
