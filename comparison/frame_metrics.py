@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from comparison.histories import Histories
-from comparison.metrics import METRIC_KEYS, compute_metrics, rotation_deg
+from comparison.metrics import (JUMP_KEY, LUMPED_EXTRA_KEYS, METRIC_KEYS, compute_metrics,
+                                max_jump_m, rotation_deg)
 from reference.result import StaticResult, Trajectory
 
 FRAME_EXTRA_KEYS = ("max_clamp_force_N", "max_hinge_torque_Nm", "max_hinge_rotation_deg",
@@ -61,6 +62,10 @@ def time_blocked(times: np.ndarray, psi_deg: np.ndarray, block_deg: float) -> fl
 def frame_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[str, float]:
     """The §8 keys and the §15 extras of one frame run (``member_forces``: clamp forces)."""
     out = compute_metrics(system, trajectory, static.coordinates, static.forces)
+    # The jump from the iced static position, which the frame's weight puts below the cable's
+    # own equilibrium (quad 30 mm: 17.95 mm): the start, not Delta f.
+    z_shed = trajectory.coordinates[:, system.n + system.shed_index]
+    out[JUMP_KEY] = max_jump_m(z_shed, float(z_shed[0]))
     psi = trajectory.extras["hinge_rotation_deg"]
     out.update({
         "max_clamp_force_N": out["max_spacer_force_N"],
@@ -114,7 +119,7 @@ def bars_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[s
     return out
 
 
-BARS_KEYS = METRIC_KEYS + ("max_clamp_force_N",)
+BARS_KEYS = METRIC_KEYS + LUMPED_EXTRA_KEYS + ("max_clamp_force_N",)
 """The lumped bars model's metrics."""
-FRAME_KEYS = METRIC_KEYS + FRAME_EXTRA_KEYS
+FRAME_KEYS = METRIC_KEYS + LUMPED_EXTRA_KEYS + FRAME_EXTRA_KEYS
 """The lumped frame model's metrics."""

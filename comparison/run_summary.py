@@ -4,8 +4,8 @@
 ``line`` (:func:`reference.conductors.line_label`), ``code_version``, ``members`` (per member "i-j" its peak
 tension and compression with their times and its static force,
 :func:`comparison.output.run_files.member_loads`) and the design checks
-(:func:`comparison.design.design_checks`).  Per-member loads need the lumped formulation's
-member list; another formulation gets ``members: null`` and a ``members_note`` saying why.
+(:func:`comparison.design.design_checks`).  A span run's members are those of every spacer,
+labelled ``"s<fraction of L>:i-j"``, the reporting station's first.
 """
 
 from __future__ import annotations
@@ -14,33 +14,37 @@ import math
 from typing import Any, Mapping
 
 from comparison.design import DESIGN_COLUMNS, describe_checks, design_checks
+from comparison.formulations import outcome_histories, outcome_static_member_forces
+from comparison.line_statics import line_statics, statics_sentence
 from comparison.output.run_files import member_loads
 from reference.conductors import line_label
 
 
 def run_title(scene) -> str:
-    """``"Drake (ACSR 26/7), span 250 m: twin bundle, ice 25 mm"``: the line of every figure."""
-    return f"{line_label(scene)}: {scene.bundle} bundle, ice {scene['ice.thickness'] * 1000:g} mm"
+    """``"Drake (ACSR 26/7), span 250 m: twin bundle, ice 25 mm, lumped"``: the line of every
+    figure, naming the formulation its numbers come from."""
+    form = scene["model.formulation"]
+    if form == "span":
+        form = f"span, {scene['span.segments']} links, spacers at {_fractions(scene)} L"
+    return (f"{line_label(scene)}: {scene.bundle} bundle, ice "
+            f"{scene['ice.thickness'] * 1000:g} mm, {form}")
+
+
+def _fractions(scene) -> str:
+    return ", ".join(f"{p:g}" for p in scene["spacer.positions"])
 
 
 def run_sections(outcome) -> dict[str, Any]:
-    """``line``, ``members`` (or None and ``members_note``) and the design-check keys of a run."""
+    """``line``, ``code_version``, ``line_statics`` (:func:`comparison.line_statics.line_statics`),
+    ``members`` and the design-check keys of a run."""
     scene = outcome.scene
     from comparison.store import code_version
 
-    out: dict[str, Any] = {"line": line_label(scene), "code_version": code_version()}
-    if scene["model.formulation"] == "lumped":
-        from comparison.formulations import outcome_histories  # the registry imports us
-
-        # The formulation's own force labels: members "1-2" of the bars, "clamp1" of the frame.
-        labels = list(outcome_histories(outcome).member_labels)
-        traj = outcome.trajectory
-        out["members"] = member_loads(traj.times, traj.member_forces, labels,
-                                      outcome.static_forces)
-    else:
-        out["members"] = None
-        out["members_note"] = (f"per-member loads are written for the lumped formulation only "
-                               f"(this run: {scene['model.formulation']})")
+    out: dict[str, Any] = {"line": line_label(scene), "code_version": code_version(),
+                           "line_statics": line_statics(scene)}
+    h = outcome_histories(outcome)
+    out["members"] = member_loads(h.times, h.member_forces, h.member_labels,
+                                  outcome_static_member_forces(outcome))
     if hasattr(outcome.system, "hinge_offset"):
         out["spacer_frame"] = frame_constants(outcome.system)
     out.update(design_checks(scene.to_dict(), outcome.metrics))
@@ -59,8 +63,11 @@ def frame_constants(system) -> dict[str, float]:
 
 
 def design_lines(record: Mapping[str, Any]) -> list[str]:
-    """The text lines ``simulate`` prints after the metrics: the member table, the checks."""
+    """The text lines ``simulate`` prints after the metrics: the line and its statics, the member
+    table, the formulation check (or the caveat), the checks."""
     lines = [f"  line: {record['line']}"]
+    if record.get("line_statics"):
+        lines.append(f"  line statics (docs/model.md §2): {statics_sentence(record['line_statics'])}")
     members = record.get("members")
     if members and all(label.startswith("clamp") for label in members):
         # The frame's clamp forces are magnitudes (docs/model.md §15): no sign to split.
@@ -78,12 +85,33 @@ def design_lines(record: Mapping[str, Any]) -> list[str]:
                          f"{_num(m['peak_compression_N'], '.6g'):>20}  "
                          f"{_num(m['time_of_peak_compression_s'], '.4f'):>7}   "
                          f"{_num(m['static_force_N'], '.6g'):>10}")
-    elif "members_note" in record:
-        lines.append(f"  members: {record['members_note']}")
+    if record.get("formulation_check"):
+        lines += formulation_lines(record["formulation_check"])
+    elif record.get("formulation_note"):
+        lines.append(f"  {record['formulation_note']}")
     checks = {k: record[k] for k in DESIGN_COLUMNS}
     checks = {k: (math.nan if v is None and k != "spacer_rated_load_N" else v)
               for k, v in checks.items()}
     lines += [f"  design check, {line}" for line in describe_checks(checks)]
+    return lines
+
+
+def formulation_lines(check: Mapping[str, Any]) -> list[str]:
+    """The run beside its twin: every compared metric in both formulations, the verdict."""
+    lumped, span = check["lumped"], check["span"]
+    lines = [f"  formulation check: lumped ({lumped['engine']}:{lumped['method']}) against span "
+             f"({span['engine']}:{span['method']}), adequacy {check['tolerance']}",
+             f"    {'metric':<28} {'lumped':>12} {'span':>12} {'span - lumped':>14}  verdict"]
+    for m in check["metrics"]:
+        verdict = {"pass": "within", "fail": "OUTSIDE", "info": "reported"}[m["verdict"]]
+        lines.append(f"    {m['key']:<28} {_num(m['lumped'], '.6g'):>12} "
+                     f"{_num(m['span'], '.6g'):>12} {_num(m['difference'], '+.4g'):>14}  {verdict}")
+    for key, why in check["not_compared"].items():
+        lines.append(f"    {key}: not compared ({why})")
+    lines.append(f"    verdict: the lumped model is {check['verdict']} the adequacy tolerance of "
+                 f"the span model here; the design checks below are judged on the "
+                 f"{check['design_checks_judged_on']} run")
+    lines += [f"    (not judged) {line}" for line in describe_checks(lumped)]
     return lines
 
 

@@ -68,15 +68,21 @@ def test_out_writes_every_file_consistent_with_the_run(tmp_path, capsys):
         assert (out / name).stat().st_size > 0, name
     with open(out / "history.csv") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["t_s", "theta_deg", "x1_m", "x2_m", "z1_m", "z2_m", "F1-2_N",
-                             "code_version"]
+    assert list(rows[0]) == ["t_s", "theta_deg", "x1_m", "x2_m", "x3_m", "x4_m", "z1_m", "z2_m",
+                             "z3_m", "z4_m", "F1-2_N", "F1-3_N", "F1-4_N", "F2-3_N", "F2-4_N",
+                             "F3-4_N", "code_version"]
     run_json = json.loads((out / "run.json").read_text())
     theta = np.array([float(r["theta_deg"]) for r in rows])
-    force = np.array([float(r["F1-2_N"]) for r in rows])
+    forces = np.array([[float(r[f"F{m}_N"]) for m in ("1-2", "1-3", "1-4", "2-3", "2-4", "3-4")]
+                       for r in rows])
+    force = forces[:, 0]
     assert np.max(np.abs(theta)) == pytest.approx(run_json["max_rotation_deg"], rel=1e-9)
-    assert np.max(np.abs(force)) == pytest.approx(run_json["max_spacer_force_N"], rel=1e-9)
-    # z2 starts at the sag difference (the bare cable released from the iced position, §7).
-    assert float(rows[0]["z2_m"]) == pytest.approx(run_json["sag_difference_m"], rel=1e-9)
+    assert np.max(np.abs(forces)) == pytest.approx(run_json["max_spacer_force_N"], rel=1e-9)
+    # z4 starts at the sag difference (the bare cable released from the iced position, §7).
+    z4 = np.array([float(r["z4_m"]) for r in rows])
+    assert z4[0] == pytest.approx(run_json["sag_difference_m"], rel=1e-9)
+    # The jump: how far z4 rose from there (its lowest value), as the history shows it.
+    assert run_json["max_jump_m"] == pytest.approx(z4[0] - z4.min(), rel=1e-8)
     with open(out / "members.csv") as f:
         member = next(csv.DictReader(f))
     assert member["member"] == "1-2"
@@ -92,17 +98,28 @@ def test_unwritable_out_is_exit_2_before_the_run(tmp_path, capsys):
     assert code == 2 and "--out" in err and stdout == ""
 
 
-def test_span_formulation_writes_run_json_only(tmp_path):
-    from comparison.output.run_files import write_run_files
+def test_span_formulation_writes_every_file(tmp_path):
+    from comparison.output.run_files import RUN_FILES, write_run_files
     from comparison.run_summary import run_sections
 
-    scene = preset("twin").with_({"model.formulation": "span", "span.segments": 4})
-    try:
-        outcome = run(scene, MethodSpec("reference", "LSODA", {"t_end": 0.05}))
-    except Exception as exc:  # the span path is wired into the contract elsewhere
-        pytest.skip(f"span formulation not runnable here: {exc}")
+    scene = preset("quad").with_({"model.formulation": "span", "span.segments": 8,
+                                  "spacer.positions": (0.25, 0.5, 0.75)})
+    outcome = run(scene, MethodSpec("reference", "Radau", {"t_end": 0.3}))
     record = {**run_sections(outcome)}
-    assert record["members"] is None and "lumped" in record["members_note"]
     written = write_run_files(outcome, record, tmp_path, title="t")
-    assert written[0] == "run.json" and "not written" in written[1]
-    assert not (tmp_path / "history.csv").exists()
+    assert written == list(RUN_FILES) and all((tmp_path / f).is_file() for f in RUN_FILES)
+    # Members: every spacer's, the reporting (mid-span) station's first.
+    labels = list(record["members"])
+    assert len(labels) == 3 * 6 and labels[0] == "s0.5:1-2" and labels[6] == "s0.25:1-2"
+    # Static forces: the static solver's, station-major in system.stations order (0.25, 0.5,
+    # 0.75), so the mid-span spacer's are its second block of six.
+    by_station = outcome.static_forces.reshape(3, 6)
+    assert [record["members"][f"s0.5:{m}"]["static_force_N"]
+            for m in ("1-2", "1-3", "1-4", "2-3", "2-4", "3-4")] == list(by_station[1])
+    assert record["members"]["s0.75:3-4"]["static_force_N"] == by_station[2][5]
+    # The largest member peak is the §8 peak spacer force (over every spacer's members).
+    peaks = [max(m["peak_tension_N"], m["peak_compression_N"]) for m in record["members"].values()]
+    assert max(peaks) == pytest.approx(outcome.metrics["max_spacer_force_N"], rel=1e-12)
+    with open(tmp_path / "history.csv") as f:
+        header = f.readline().strip().split(",")
+    assert header[:2] == ["t_s", "theta_deg"] and "z4_m" in header and "Fs0.75:3-4_N" in header

@@ -31,9 +31,11 @@ from comparison.engines import ENGINES, MethodSpec
 from comparison.formulation_agreement import FormulationPair, compare_formulations
 from comparison.store import RunRecord, Store
 from comparison.sweep import SweepResult, plan, run_sweep
+from comparison.line_statics import line_statics
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
 from comparison.errors import ArgumentError
 from reference.common import check_positive, short_repr
+from reference.conductors import line_label
 from reference.sampling import IMPACT_PEAK_END_S
 from reference.scene import Scene, preset
 
@@ -67,11 +69,20 @@ class Variant:
     positions: tuple[float, ...] = ()
     damping: str = ""
 
-    def scene(self, bundle: str, ice_mm: float, segments: int) -> Scene:
-        """The variant's scene of (bundle, ice thickness) at ``segments`` links."""
-        scene = preset(bundle).with_({"ice.thickness": ice_mm / 1000.0})
+    def scene(self, bundle: str, ice_mm: float, segments: int, base: Scene | None = None) -> Scene:
+        """The variant's scene of (bundle, ice thickness) at ``segments`` links.
+
+        ``base`` is the line (a scenario with its ``--set`` changes; default the bundle's
+        preset, the paper's line); a bundle other than its own takes that bundle's bottom
+        subconductor as the shedding one (:meth:`reference.scene.Scene.with_`).
+        """
+        if base is None:
+            scene = preset(bundle)
+        else:
+            scene = base if base.bundle == bundle else base.with_(bundle=bundle)
+        scene = scene.with_({"ice.thickness": ice_mm / 1000.0})
         if self.formulation == "lumped":
-            return scene
+            return scene.with_({"model.formulation": "lumped"})
         return scene.with_({"model.formulation": "span", "span.segments": segments,
                             "spacer.positions": self.positions, "model.span_damping": self.damping})
 
@@ -81,6 +92,101 @@ VARIANTS = (LUMPED,) + tuple(Variant(f"span, {layout}, {damping}", "span", posit
                              for layout, positions in LAYOUTS.items() for damping in DAMPINGS)
 """Every model of the study; the first span one (one spacer, lumped-equivalent damping)
 isolates the lumping itself."""
+
+
+# ----------------------------------------------------------------------------- coverage
+
+@dataclass(frozen=True)
+class Coverage:
+    """What a set of the study's scenes spans: the range its findings can speak for.
+
+    Attributes
+    ----------
+    lines : tuple of str
+        The lines (:func:`reference.conductors.line_label`: conductor and span).
+    bundles : tuple of str
+    ranges : dict
+        Quantity in words -> (lowest, highest) over the scenes: ice thickness [mm], span
+        length [m], Delta f [m], bare tension [% RTS].
+    """
+
+    lines: tuple[str, ...]
+    bundles: tuple[str, ...]
+    ranges: dict
+
+    def describe(self) -> str:
+        """``"Bersfort (...), span 200 m; twin, triple, quad; ice thickness 10-60 mm, ..."``."""
+        parts = [f"{name} {_range(name, lo, hi)}" for name, (lo, hi) in self.ranges.items()]
+        return f"{'; '.join(self.lines)}; {', '.join(self.bundles)}; " + ", ".join(parts)
+
+    def beyond(self, other: "Coverage") -> list[str]:
+        """Where the scenes of ``other`` reach beyond this coverage: one phrase per quantity,
+        ``"Δf 1.05-3.69 m (covered 0.23-2.00 m)"``, then the bundles and lines it lacks."""
+        out = []
+        for name, (lo, hi) in other.ranges.items():
+            a, b = self.ranges[name]
+            if lo < a * 0.995 or hi > b * 1.005:
+                out.append(f"{name} {_range(name, lo, hi)} (covered {_range(name, a, b)})")
+        extra = [b for b in other.bundles if b not in self.bundles]
+        if extra:
+            out.append(f"bundle {', '.join(extra)} (covered {', '.join(self.bundles)})")
+        lines = [line for line in other.lines if line not in self.lines]
+        if lines:
+            out.append(f"line {'; '.join(lines)} (covered {'; '.join(self.lines)})")
+        return out
+
+    def outside(self, scene: Scene) -> list[str]:
+        """Where ``scene`` lies outside: one phrase per quantity, ``"Δf 3.00 m (covered
+        0.23-2.06 m)"``; the bundle and the conductor when the study had neither."""
+        out = []
+        for name, value in _quantities(scene).items():
+            lo, hi = self.ranges[name]
+            # 0.5 % slack: a scene of the study's own grid must never lie "outside" it.
+            if not lo * 0.995 <= value <= hi * 1.005:
+                out.append(f"{name} {_number(name, value)} (covered {_range(name, lo, hi)})")
+        if scene.bundle not in self.bundles:
+            out.append(f"bundle {scene.bundle} (covered {', '.join(self.bundles)})")
+        conductor = line_label(scene).rsplit(", span", 1)[0]
+        if not any(line.startswith(conductor + ", span") for line in self.lines):
+            out.append(f"conductor {conductor} (covered {'; '.join(self.lines)})")
+        return out
+
+
+def _quantities(scene: Scene) -> dict[str, float]:
+    statics = line_statics(scene)
+    return {"ice thickness": 1000.0 * scene["ice.thickness"],
+            "span length": float(scene["span.length"]),
+            "Δf": statics["sag_difference_m"],
+            "bare tension": statics["bare_tension_rts_percent"]}
+
+
+_FORMATS = {"ice thickness": ("{:.0f}", " mm"), "span length": ("{:.0f}", " m"),
+            "Δf": ("{:.2f}", " m"), "bare tension": ("{:.1f}", " % RTS")}
+
+
+def _number(name: str, value: float, unit: bool = True) -> str:
+    fmt, suffix = _FORMATS[name]
+    return fmt.format(value) + (suffix if unit else "")
+
+
+def _range(name: str, lo: float, hi: float) -> str:
+    a, b = _number(name, lo, unit=False), _number(name, hi)
+    return b if _number(name, lo) == b else f"{a}-{b}"
+
+
+def coverage(scenes: Sequence[Scene]) -> Coverage:
+    """The :class:`Coverage` of the scenes (each lumped for its statics: milliseconds)."""
+    values = [_quantities(s) for s in scenes]
+    ranges = {name: (min(v[name] for v in values), max(v[name] for v in values))
+              for name in values[0]}
+    return Coverage(tuple(dict.fromkeys(line_label(s) for s in scenes)),
+                    tuple(dict.fromkeys(s.bundle for s in scenes)), ranges)
+
+
+def paper_coverage() -> Coverage:
+    """The coverage of the study's default grid: the paper's line, its 18 scenes."""
+    return coverage([LUMPED.scene(b, t, 0) for b, t in paper_grid(PAPER_BUNDLES,
+                                                                    PAPER_THICKNESSES_MM)])
 
 
 def spec_for(variant: Variant, t_end: float | None) -> MethodSpec:
@@ -116,6 +222,11 @@ class Adequacy:
     pairs: dict
     sweep: SweepResult
     tolerances: Tolerances
+    base: Scene | None = None
+
+    def coverage(self) -> Coverage:
+        """What this study's scenes span (its lumped scenes: the line, bundles, ranges)."""
+        return coverage([LUMPED.scene(b, t, 0, self.base) for b, t in self.grid])
 
     def record(self, variant: str, bundle: str, ice_mm: float, check: bool = False):
         """The run of a variant and scene (the N check if ``check``), or None."""
@@ -166,7 +277,8 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
                  span_t_end: float = SPAN_T_END_S, lumped_t_end: float | None = None,
                  timeout: float | None = None, workers: int | None = None,
                  progress: bool | None = None,
-                 tolerances: Tolerances = ADEQUACY_TOLERANCES) -> Adequacy:
+                 tolerances: Tolerances = ADEQUACY_TOLERANCES,
+                 base: Scene | None = None) -> Adequacy:
     """Run every variant on the grid (and the N check), judge each span variant against lumped.
 
     Parameters
@@ -184,6 +296,8 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
         End time of the lumped runs [s] (default: the engine's, 60 s).
     timeout : float, optional
         Wall-clock limit per run [s].
+    base : Scene, optional
+        The line to study (a scenario file's scene); default the paper's (the bundle presets).
     """
     check_arguments(segments=segments, check_segments=check_segments, span_t_end=span_t_end,
                     lumped_t_end=lumped_t_end, timeout=timeout)
@@ -200,7 +314,7 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
             for n in sizes:
                 if n == check_segments and t not in checks:
                     continue
-                scene = variant.scene(b, t, n)
+                scene = variant.scene(b, t, n, base)
                 # Named by this study's own argument (run_sweep would say t_end).
                 check_output_size([scene], [spec], "lumped_t_end" if n == 0 else "span_t_end")
                 jobs.append((variant.name, b, t, n))
@@ -210,12 +324,12 @@ def run_adequacy(bundles: Sequence[str] = PAPER_BUNDLES,
     pairs = {}
     for variant in VARIANTS[1:]:
         for b, t in grid:
-            base, other = runs[(LUMPED.name, b, t, 0)], runs[(variant.name, b, t, segments)]
-            if base.status == "success" and other.status == "success":
+            lumped, other = runs[(LUMPED.name, b, t, 0)], runs[(variant.name, b, t, segments)]
+            if lumped.status == "success" and other.status == "success":
                 pairs[(variant.name, b, t)] = compare_formulations(
-                    (base.label, "lumped", base.metrics, base.histories),
+                    (lumped.label, "lumped", lumped.metrics, lumped.histories),
                     (other.label, "span", other.metrics, other.histories), tolerances)
-    return Adequacy(grid, segments, check_segments, checks, runs, pairs, sweep, tolerances)
+    return Adequacy(grid, segments, check_segments, checks, runs, pairs, sweep, tolerances, base)
 
 
 # ----------------------------------------------------------------------------- findings
