@@ -360,14 +360,17 @@ def _depth(value: Any) -> int:
 
 
 def _metrics_problem(fields: dict) -> str | None:
-    """Why the metrics are not exactly the set the record's formulation measures, or None."""
+    """Why the metrics lack one the record's formulation measures, or None.
+
+    Further metrics are allowed (a study's worker adds its own, e.g. the work-precision
+    errors); their types are :func:`_type_problem`'s.
+    """
     from comparison.formulations import DEFAULT_FORMULATION, get_formulation  # registry imports us
     name = fields["scene"].get("model.formulation", DEFAULT_FORMULATION)
-    declared, present = set(get_formulation(name).metric_keys), set(fields["metrics"])
-    if declared != present:
-        missing, extra = sorted(declared - present), sorted(present - declared)
-        return (f"its metrics are not those of the {name} formulation (missing: "
-                f"{', '.join(missing) or 'none'}; unknown: {', '.join(extra) or 'none'})"[:300])
+    missing = [k for k in get_formulation(name).metric_keys if k not in fields["metrics"]]
+    if missing:
+        return (f"its metrics lack {len(missing)} of the {name} formulation's "
+                f"({', '.join(missing)})")[:300]
     return None
 
 

@@ -68,7 +68,7 @@ def row_value(text: str) -> float:
 
 def test_segments_that_cannot_hold_three_spacers_are_exit_2(capsys, tmp_path):
     code, out, err = run_cli(capsys, "adequacy", "--out", str(tmp_path), "--segments", "6")
-    assert code == 2 and "--segments = 6: must be a multiple of 4" in err
+    assert code == 2 and "segments (--segments) = 6: must be a multiple of 4" in err
 
 
 @pytest.mark.slow

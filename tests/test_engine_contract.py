@@ -4,6 +4,7 @@ live, and a new engine or formulation plugs in through the registries alone."""
 import csv
 import dataclasses
 import inspect
+import re
 
 import pytest
 
@@ -90,11 +91,11 @@ def test_command_line_flags_come_from_the_declarations():
 @pytest.mark.parametrize("spec,match", [
     (MethodSpec("reference", "RK99"), "reference method = 'RK99': must be one of RK45"),
     (MethodSpec("multibody", "DOPRI5", {"jac": "fd"}), "multibody setting 'jac': must be one of"),
-    (MethodSpec("multibody", "DOPRI5", {"uf": "c"}), "uf = 'c': must be one of symbolic, python"),
-    (MethodSpec("reference", "LSODA", {"rtol": -1.0}), "rtol = -1.0: must be a finite number > 0"),
+    (MethodSpec("multibody", "DOPRI5", {"uf": "c"}), "uf (--uf) = 'c': must be one of symbolic, python"),
+    (MethodSpec("reference", "LSODA", {"rtol": -1.0}), "rtol (--rtol) = -1.0: must be a finite number > 0"),
 ])
 def test_check_spec_refuses_before_any_solve(spec, match):
-    with pytest.raises(EngineError, match=match):
+    with pytest.raises(EngineError, match=re.escape(match)):
         check_spec(spec)
 
 

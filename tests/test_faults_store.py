@@ -124,8 +124,7 @@ def test_a_history_of_the_wrong_shape_is_refused_though_its_digests_match(stored
 @pytest.mark.parametrize("change", [
     lambda r: r.__setitem__("metrics", {}),
     lambda r: r["metrics"].pop("max_rotation_deg"),
-    lambda r: r["metrics"].__setitem__("surprise_metric", 1.0),
-], ids=["empty", "one-missing", "one-extra"])
+], ids=["empty", "one-missing"])
 def test_a_record_with_another_metric_set_is_refused_though_its_digest_matches(stored, change):
     store, key, metrics = stored
     _rewrite(store, key, change_meta=change)

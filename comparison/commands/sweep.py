@@ -89,8 +89,8 @@ def parse_vary(text: str) -> Axis:
     for value in values:
         same = _identity(key, value)
         if same in seen:   # Drake and drake are one catalogue conductor
-            raise ArgumentError(f"--vary {text!r}: {seen[same]!r} and {value!r} are the same "
-                                "value; each grid point must be a different scene")
+            raise ArgumentError(f"--vary {text!r}: values repeat ({seen[same]!r} and {value!r} "
+                                "are the same value); each grid point must be a different scene")
         seen[same] = value
     return Axis(key, values)
 
