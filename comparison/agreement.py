@@ -99,7 +99,8 @@ class Tolerances:
             return "abs", self.rotation_deg
         if key in ("max_spacer_force_N", "static_max_spacer_force_N"):
             return "rel", self.force_rel
-        if key in ("max_vertical_amplitude_m", "max_transverse_amplitude_m"):
+        if key in ("max_vertical_amplitude_m", "max_transverse_amplitude_m", "max_jump_m",
+                   "jump_at_reporting_station_m"):  # the jumps of docs/model.md §16 too
             return "rel", self.amplitude_rel
         # sag_difference_m is a constant of the shared lumped system (equal by construction),
         # the times of the maxima are ill-defined on flat peaks: reported, never judged.
@@ -234,7 +235,8 @@ def compare_metrics(baseline: Mapping[str, float], other: Mapping[str, float],
     Returns
     -------
     tuple of MetricDiff
-        In ``keys`` order.  A NaN on either side fails a judged metric.
+        In ``keys`` order.  A NaN on one side fails a judged metric; NaN on both is a quantity
+        neither run defines ("not defined", info).
     """
     out = []
     for key in (shared_scalar_keys(baseline, other) if keys is None else keys):
@@ -244,6 +246,11 @@ def compare_metrics(baseline: Mapping[str, float], other: Mapping[str, float],
         tol = tolerances.metric_tolerance(key)
         if tol is None:
             out.append(MetricDiff(key, a, b, diff, rel, "reported", "info"))
+            continue
+        if math.isnan(a) and math.isnan(b):
+            # Neither run defines it (the single conductor's rotation and spacer force,
+            # docs/model.md §16); a run that failed is caught as a failed run, not here.
+            out.append(MetricDiff(key, a, b, diff, rel, "not defined", "info"))
             continue
         kind, value = tol
         measured = abs(diff) if kind == "abs" else abs(rel)
@@ -337,7 +344,8 @@ def compare_histories(baseline: Histories, other: Histories,
     Returns
     -------
     tuple of HistoryDiff
-        In :meth:`Histories.channels` order.  A non-finite value fails its channel.
+        In :meth:`Histories.channels` order.  A non-finite value fails its channel, unless the
+        channel is NaN throughout on both sides (a quantity neither run defines).
     """
     t_end = min(baseline.times[-1], other.times[-1])
     grid = common_grid(t_end)
@@ -357,7 +365,10 @@ def compare_histories(baseline: Histories, other: Histories,
     # Time-weighted RMS on the non-uniform grid: the trapezoid mean of the squared error.
     rms = np.sqrt(np.trapezoid(err**2, grid, axis=0) / (grid[-1] - grid[0]))
     finite = np.all(np.isfinite(a), axis=0) & np.all(np.isfinite(b), axis=0)
-    excess = np.where(finite, excess, math.inf)
+    # A channel NaN throughout on both sides is one neither run defines (the rotation of the
+    # single conductor, docs/model.md §16): nothing to disagree on.
+    undefined = np.all(np.isnan(a), axis=0) & np.all(np.isnan(b), axis=0)
+    excess = np.where(finite | undefined, np.where(undefined, 0.0, excess), math.inf)
     return tuple(HistoryDiff(name, unit, float(err[:, k].max()),
                              float(rms[k]), float(tol[k]),
                              float(excess[k]), bool(excess[k] == 0.0))

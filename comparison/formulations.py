@@ -19,6 +19,8 @@ from typing import Any, Callable, Mapping
 
 from comparison.errors import EngineError
 from comparison.histories import Histories, lumped_histories
+from comparison.jump_metrics import (JUMP_KEYS, SPAN_LINK_KEYS, lumped_jump_metrics,
+                                     span_jump_metrics)
 from comparison.metrics import METRIC_KEYS, compute_metrics
 from comparison.span_metrics import SPAN_EXTRA_KEYS, compute_span_metrics, span_histories
 from reference.lumping import lump
@@ -73,11 +75,13 @@ class Formulation:
 
 
 def _lumped_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[str, float]:
-    return compute_metrics(system, trajectory, static.coordinates, static.forces)
+    return {**compute_metrics(system, trajectory, static.coordinates, static.forces),
+            **lumped_jump_metrics(system, trajectory)}
 
 
 def _span_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict:
-    return compute_span_metrics(system, trajectory, static.coordinates, static.forces)
+    return {**compute_span_metrics(system, trajectory, static.coordinates, static.forces),
+            **span_jump_metrics(system, trajectory)}
 
 
 def _span_section(system, q):
@@ -87,13 +91,14 @@ def _span_section(system, q):
 
 FORMULATIONS: dict[str, Formulation] = {
     "lumped": Formulation(
-        "lumped", lump, _lumped_metrics, METRIC_KEYS, lumped_histories, _lumped_section,
+        "lumped", lump, _lumped_metrics, METRIC_KEYS + JUMP_KEYS, lumped_histories,
+        _lumped_section,
         {"max_vertical_amplitude_m": "each mass's own cable equilibrium (before shedding for "
                                      "the iced cables, after it for the shed one)",
          "max_transverse_amplitude_m": "each mass's own cable equilibrium"}),
     "span": Formulation(
-        "span", build_span, _span_metrics, METRIC_KEYS + SPAN_EXTRA_KEYS, span_histories,
-        _span_section,
+        "span", build_span, _span_metrics,
+        METRIC_KEYS + SPAN_EXTRA_KEYS + JUMP_KEYS + SPAN_LINK_KEYS, span_histories, _span_section,
         {"max_vertical_amplitude_m": "the iced statics of the clamped nodes (the shed chain "
                                      "rises from there towards its bare sag)",
          "max_transverse_amplitude_m": "the iced statics of the clamped nodes"}),

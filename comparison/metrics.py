@@ -44,6 +44,8 @@ def rotation_deg(system: LumpedSystem, coordinates: np.ndarray) -> np.ndarray:
     cross = np.sum(ax * by - ay * bx, axis=1)
     dot = np.sum(ax * bx + ay * by, axis=1)
     theta = np.degrees(np.unwrap(np.arctan2(cross, dot)))
+    if system.n == 1:  # one conductor has no rotation (docs/model.md §16)
+        theta = np.full_like(theta, np.nan)
     return theta if np.ndim(coordinates) == 2 else theta[0]
 
 
@@ -98,23 +100,26 @@ def section_metrics(times: np.ndarray, theta: np.ndarray, static_theta: float | 
         Delta f [m].
     """
     nan = float("nan")
-    k_rot = int(np.argmax(np.abs(theta)))
-    if static_theta is None:
+    # The single conductor (docs/model.md §16) has no section to rotate and no member: NaN.
+    rotates = bool(np.any(np.isfinite(theta)))
+    k_rot = int(np.argmax(np.abs(theta))) if rotates else 0
+    if static_theta is None or not rotates:
         static_theta = nan
     else:
         # On the branch of the unwrapped history: a bundle that settles past 180 deg keeps
         # its angle instead of jumping by 360 deg.
         static_theta += 360.0 * round((theta[-1] - static_theta) / 360.0)
     forces = np.abs(member_forces)
-    k_force = int(np.argmax(forces.max(axis=1)))
+    members = forces.shape[-1] > 0
+    k_force = int(np.argmax(forces.max(axis=1))) if members else 0
     return {
         "max_rotation_deg": float(abs(theta[k_rot])),
-        "time_of_max_rotation_s": float(times[k_rot]),
+        "time_of_max_rotation_s": float(times[k_rot]) if rotates else nan,
         "static_rotation_deg": static_theta,
-        "max_spacer_force_N": float(forces[k_force].max()),
-        "time_of_max_spacer_force_s": float(times[k_force]),
+        "max_spacer_force_N": float(forces[k_force].max()) if members else nan,
+        "time_of_max_spacer_force_s": float(times[k_force]) if members else nan,
         "static_max_spacer_force_N": (float(np.max(np.abs(static_forces)))
-                                      if static_forces is not None else nan),
+                                      if static_forces is not None and members else nan),
         "max_vertical_amplitude_m": float(np.max(np.abs(vertical))),
         "max_transverse_amplitude_m": float(np.max(np.abs(transverse))),
         "sag_difference_m": float(sag_difference),

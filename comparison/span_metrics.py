@@ -67,6 +67,8 @@ def section_rotation(reference_xz: np.ndarray, current_xz: np.ndarray) -> tuple[
     cross = np.sum(ax * by - ay * bx, axis=-1)
     dot = np.sum(ax * bx + ay * by, axis=-1)
     angle = np.arctan2(cross, dot)
+    if a.shape[-2] == 1:  # one conductor has no rotation (docs/model.md §16)
+        angle = np.full_like(angle, np.nan)
     c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
     rx, ry = c * ax - s * ay, s * ax + c * ay
     residual = np.sqrt(np.mean((bx - rx) ** 2 + (by - ry) ** 2, axis=-1))
@@ -106,7 +108,8 @@ def compute_span_metrics(system: SpanSystem, trajectory: Trajectory,
 
     forces = np.abs(trajectory.member_forces)
     n_members = len(system.members)
-    per_station = forces.reshape(len(forces), len(system.stations), n_members).max(axis=(0, 2))
+    per_station = (forces.reshape(len(forces), len(system.stations), n_members).max(axis=(0, 2))
+                   if n_members else np.full(len(system.stations), nan))
     q = trajectory.coordinates.reshape(len(trajectory.times), system.n, system.n_free, 3)
     clamped = q[:, :, report, :]
     station_theta = theta[:, np.array(system.stations) - 1]

@@ -168,12 +168,15 @@ def blow_up_guard(model):
     return post_step
 
 
-def run_phases(model, ss, phases, timeout: float | None, guard: bool):
+def run_phases(model, ss, phases, timeout: float | None, guard: bool, before_phase=None):
     """Run the phases of a built model; return (status or None, message, stats, wall time [s]).
 
     The one phase loop of both formulations' Exudyn runs (lumped here, span in
     :mod:`multibody.span_solve`): ``model`` is any built model with ``mbs`` and ``n_ode2``;
-    ``phases`` are (start [s], end [s], step [s]); ``guard`` installs :func:`blow_up_guard`.
+    ``phases`` are (start [s], end [s], step [s]); ``guard`` installs :func:`blow_up_guard`;
+    ``before_phase(t0)``, if given, changes the model's parameters between two SolveDynamic
+    calls, before every phase after the first (a mass changed there is not cached away, as it
+    is inside a step while ``reuseConstantMassMatrix`` is on: EXUDYN.md §10).
     """
     mbs, ti = model.mbs, ss.timeIntegration
     stats = dict.fromkeys(_COUNTED, 0)
@@ -192,6 +195,8 @@ def run_phases(model, ss, phases, timeout: float | None, guard: bool):
                     # The first phase always starts, so even a limit spent before it records
                     # the initial state (Exudyn then stops at its first timeout check).
                     exu.special.solver.timeout = max(left, 1e-9)
+                if before_phase is not None and k > 0:
+                    before_phase(t0)
                 ti.startTime, ti.endTime = t0, t1
                 ti.numberOfSteps = max(1, int(round((t1 - t0) / h)))
                 ss.solution.sensors.append = k > 0

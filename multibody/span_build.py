@@ -11,9 +11,11 @@ written:
    constraints, so the Exudyn system has the same 3n(N-1) DOF as the reference ODE.  Each
    node carries its weight after shedding as a ``LoadForceVector`` (``mbs.CreateForce``).
 3. **one spring-damper per link** (:func:`_add_links`): ``ObjectConnectorSpringDamper`` with
-   Exudyn's built-in linear law f = (EA/l_0)(L - l_0) + c_ax dL/dt, no user function.  A link
-   to a support joins the ground (at the support's position) to the node; its ``Force``
-   output is then the force the chain exerts on that support.
+   Exudyn's built-in linear law f = (EA/l_0)(L - l_0) + c_ax dL/dt, no user function, for
+   ``span.link_law = "linear"``; for the default ``"tension-only"`` (docs/model.md §16) one
+   shared user function :func:`link_force` that gives no force while the link is shorter than
+   l_0.  A link to a support joins the ground (at the support's position) to the node; its
+   ``Force`` output is then the force the chain exerts on that support.
 4. **one node dashpot per node** (:func:`_add_node_dampers`): an
    ``ObjectConnectorCartesianSpringDamper`` from the ground (marker at the node's reference
    position) to the node, zero stiffness, whose user function returns the viscous force
@@ -104,6 +106,29 @@ def node_damping_force(m, dashpot: float, drag: float, velocity):
             dashpot * vz + drag * vz * m.abs(vz)]
 
 
+def link_force(m, stiffness: float, damping: float, delta_l, delta_l_t):
+    """Axial force of one tension-only link [N] (docs/model.md §16): the §13 law
+    k (L - l_0) + c_ax dL/dt while the link is longer than l_0, nothing while it is not.
+
+    Parameters
+    ----------
+    m : namespace
+        :data:`multibody.laws.PLAIN_MATH` or :data:`multibody.laws.SYMBOLIC_MATH`.
+    stiffness, damping : float
+        EA/l_0 [N/m] and c_ax [N s/m].
+    delta_l, delta_l_t : float or symbolic
+        L - l_0 [m] and dL/dt [m/s], as Exudyn passes them.
+    """
+    return m.IfThenElse(delta_l > 0.0, stiffness * delta_l + damping * delta_l_t, m.Real(0.0))
+
+
+def _link_user_function(m, stiffness: float, damping: float):
+    # Exudyn 1.13 passes exactly these 8 positional arguments (the count is enforced).
+    def spring_force(mbs, t, item_number, delta_l, delta_l_t, k, c, force):
+        return link_force(m, stiffness, damping, delta_l, delta_l_t)
+    return spring_force
+
+
 def spacer_law(system) -> SpacerLaw:
     """The docs/model.md §5 member constants of a span system, as the lumped model's law takes them."""
     return SpacerLaw(float(system.spacer_stiffness), float(system.spacer_cubic),
@@ -170,6 +195,8 @@ class SpanModel:
     node_dampers : numpy.ndarray of object, shape (n, N-1)
     members : numpy.ndarray of object, shape (n_stations, m)
         Station-major, member order of ``system.members``.
+    loads : numpy.ndarray of object, shape (n, N-1)
+        The weight load of every node (changed at a release, docs/model.md §16).
     displacement_sensors, velocity_sensors : numpy.ndarray of object, shape (n, N-1)
     member_sensors : numpy.ndarray of object, shape (n_stations, m)
         ForceLocal of every member.
@@ -192,12 +219,33 @@ class SpanModel:
     links: np.ndarray
     node_dampers: np.ndarray
     members: np.ndarray
+    loads: np.ndarray
     displacement_sensors: np.ndarray
     velocity_sensors: np.ndarray
     member_sensors: np.ndarray
     link_sensors: np.ndarray
     support_sensors: np.ndarray
     user_functions: dict = field(default_factory=dict, repr=False)
+    functions: Any = field(default=None, repr=False)
+    values: Any = field(default=None, repr=False)
+
+    def set_node_values(self, mass: np.ndarray, weight: np.ndarray, dashpot: np.ndarray,
+                        drag: np.ndarray) -> None:
+        """Give every node whose values differ these mass [kg], weight [N] and damping
+        constants c_1' [N s/m], c_2' [kg/m], shape (n, N-1) each (docs/model.md §16: a release).
+
+        Call between two ``SolveDynamic`` calls only (EXUDYN.md §10: inside a step the mass
+        change is ignored while ``reuseConstantMassMatrix`` is on).
+        """
+        mbs, old = self.mbs, self.values
+        for index in zip(*np.nonzero((mass != old[0]) | (weight != old[1]))):
+            mbs.SetObjectParameter(self.bodies[index], "mass", float(mass[index]))
+            mbs.SetLoadParameter(self.loads[index], "loadVector",
+                                 [0.0, 0.0, -float(weight[index])])
+        for index in zip(*np.nonzero((dashpot != old[2]) | (drag != old[3]))):
+            _attach_node_damping(self.functions, self.node_dampers[index],
+                                 float(dashpot[index]), float(drag[index]))
+        object.__setattr__(self, "values", (mass, weight, dashpot, drag))
 
     @property
     def n_ode2(self) -> int:
@@ -240,18 +288,20 @@ def _add_mass_points(mbs, system):
     reference = to_exudyn(system.static_positions[:, 1:-1, :])
     nodes = np.empty((n, free), dtype=object)
     bodies = np.empty((n, free), dtype=object)
+    loads = np.empty((n, free), dtype=object)
     for i in range(n):
         for k in range(free):
             made = mbs.CreateMassPoint(referencePosition=[float(c) for c in reference[i, k]],
                                        mass=float(system.mass[i, k]), returnDict=True,
                                        show=False)
             nodes[i, k], bodies[i, k] = made["nodeNumber"], made["bodyNumber"]
-            mbs.CreateForce(itemNumber=bodies[i, k],
-                            loadVector=[0.0, 0.0, -float(system.weight[i, k])], show=False)
-    return nodes, bodies
+            loads[i, k] = mbs.CreateForce(itemNumber=bodies[i, k],
+                                          loadVector=[0.0, 0.0, -float(system.weight[i, k])],
+                                          show=False)
+    return nodes, bodies, loads
 
 
-def _add_links(mbs, system, ground, nodes):
+def _add_links(mbs, system, ground, nodes, functions: _UserFunctions):
     # The built-in law of ObjectConnectorSpringDamper is exactly docs/model.md §13's link:
     # f = k (L - l_0) + c_ax dL/dt along the link, tension positive (ForceLocal).
     # Support links: marker 0 on the ground at the support, marker 1 on the node, so that
@@ -273,6 +323,10 @@ def _add_links(mbs, system, ground, nodes):
             else:
                 links[i, j] = mbs.CreateSpringDamper(itemNumbers=[nodes[i, j - 1], nodes[i, j]],
                                                      **common)
+            if system.tension_only:
+                k, c = common["stiffness"], common["damping"]
+                functions.attach(links[i, j], ("link", k, c), "ObjectConnectorSpringDamper",
+                                 lambda m, k=k, c=c: _link_user_function(m, k, c))
     return links
 
 
@@ -287,10 +341,15 @@ def _add_node_dampers(mbs, system, ground, nodes, functions: _UserFunctions):
         dampers[i, k] = mbs.CreateCartesianSpringDamper(
             itemNumbers=[ground, node], localPosition0=[float(c) for c in reference[i, k]],
             stiffness=[0.0, 0.0, 0.0], damping=[c1, c1, c1], show=False)
-        functions.attach(dampers[i, k], ("node damping", c1, c2),
-                         "ObjectConnectorCartesianSpringDamper",
-                         lambda m, c1=c1, c2=c2: _node_damping_user_function(m, c1, c2))
+        _attach_node_damping(functions, dampers[i, k], c1, c2)
     return dampers
+
+
+def _attach_node_damping(functions: _UserFunctions, damper, c1: float, c2: float) -> None:
+    # One recorded user function per (c_1', c_2'); a release swaps a node's damper onto the
+    # bare constants' function between two SolveDynamic calls (no Assemble needed).
+    functions.attach(damper, ("node damping", c1, c2), "ObjectConnectorCartesianSpringDamper",
+                     lambda m: _node_damping_user_function(m, c1, c2))
 
 
 def _add_spacer_members(mbs, system, nodes, functions: _UserFunctions):
@@ -360,8 +419,8 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
     functions = _UserFunctions(mbs, SYMBOLIC_MATH if uf == "symbolic" else PLAIN_MATH)
 
     ground = _add_ground(mbs)
-    nodes, bodies = _add_mass_points(mbs, system)
-    links = _add_links(mbs, system, ground, nodes)
+    nodes, bodies, loads = _add_mass_points(mbs, system)
+    links = _add_links(mbs, system, ground, nodes, functions)
     dampers = _add_node_dampers(mbs, system, ground, nodes, functions)
     members = _add_spacer_members(mbs, system, nodes, functions)
     disp, vel, member_s, link_s, support_s = _add_sensors(mbs, nodes, members, links)
@@ -370,6 +429,8 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
     ode2_index = np.vectorize(lambda nd: int(mbs.GetNodeODE2Index(nd)), otypes=[int])(nodes)
     return SpanModel(system=system, uf=uf, container=container, mbs=mbs, ground=ground,
                      nodes=nodes, bodies=bodies, ode2_index=ode2_index, links=links,
-                     node_dampers=dampers, members=members, displacement_sensors=disp,
-                     velocity_sensors=vel, member_sensors=member_s, link_sensors=link_s,
-                     support_sensors=support_s, user_functions=functions.recorded)
+                     node_dampers=dampers, members=members, loads=loads,
+                     displacement_sensors=disp, velocity_sensors=vel, member_sensors=member_s,
+                     link_sensors=link_s, support_sensors=support_s,
+                     user_functions=functions.recorded, functions=functions,
+                     values=(system.mass, system.weight, system.dashpot, system.drag))

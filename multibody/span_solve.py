@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -79,13 +80,26 @@ class StaticSolveError(RuntimeError):
     """Exudyn's static solver did not reach :data:`STATIC_FORCE_TOLERANCE` (with its reason)."""
 
 
-def _phases(kind: str, t_end: float, step: float) -> list[tuple[float, float, float]]:
-    """``(start, end, step)`` per SolveDynamic call; ``step`` is the maximum step if adaptive."""
+def _phases(kind: str, t_end: float, step: float,
+            releases: tuple[float, ...] = ()) -> list[tuple[float, float, float]]:
+    """``(start, end, step)`` per SolveDynamic call; ``step`` is the maximum step if adaptive.
+
+    ``releases`` (docs/model.md §16, times in (0, t_end)) split the phases further: no step
+    crosses a release, each release starts a new SolveDynamic call.
+    """
     if kind == "fixed":
-        return [(0.0, t_end, step)]
-    if t_end <= FINE_WINDOW_S:
-        return [(0.0, t_end, FINE_MAX_STEP)]
-    return [(0.0, FINE_WINDOW_S, FINE_MAX_STEP), (FINE_WINDOW_S, t_end, MAX_STEP)]
+        phases = [(0.0, t_end, step)]
+    elif t_end <= FINE_WINDOW_S:
+        phases = [(0.0, t_end, FINE_MAX_STEP)]
+    else:
+        phases = [(0.0, FINE_WINDOW_S, FINE_MAX_STEP), (FINE_WINDOW_S, t_end, MAX_STEP)]
+    for t in releases:
+        k = next((k for k, (t0, t1, _) in enumerate(phases) if t0 < t < t1), None)
+        if k is None:  # already a phase boundary
+            continue
+        t0, t1, h = phases[k]
+        phases[k:k + 1] = [(t0, t, h), (t, t1, h)]
+    return phases
 
 
 def _common_settings(ss: exu.SimulationSettings) -> None:
@@ -156,7 +170,9 @@ def _histories(model: SpanModel):
     coords = vectors(disp).reshape(n_t, dof)
     vels = vectors(vel).reshape(n_t, dof)
     forces = scalars(member)                 # station-major: members is (stations, m)
-    extras = {"max_link_tension_N": scalars(link).max(axis=1),
+    link_forces = scalars(link)
+    extras = {"max_link_tension_N": link_forces.max(axis=1),
+              "min_link_tension_N": link_forces.min(axis=1),
               "support_reactions_N": vectors(support).reshape(n_t, model.system.n, 2, 3)}
     return times[keep], coords, vels, forces, extras
 
@@ -193,7 +209,8 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     Trajectory
         ``engine="multibody"``; ``coordinates``/``velocities`` (n_t, 3n(N-1)) in the span
         layout, ``member_forces`` (n_t, n_stations * m) station-major, ``extras`` with
-        ``"max_link_tension_N"`` (n_t,) and ``"support_reactions_N"`` (n_t, n, 2, 3) [N];
+        ``"max_link_tension_N"``, ``"min_link_tension_N"`` (n_t,) and
+        ``"support_reactions_N"`` (n_t, n, 2, 3) [N];
         on failure the histories up to where it stopped.
 
     Raises
@@ -230,12 +247,18 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     if timeout is not None:
         settings["timeout"] = timeout
 
+    releases = system.release_instants(t_end)
+    if releases:
+        settings["release_instants"] = len(releases)
     started = time.perf_counter()
-    model = build_span(system, uf=uf)
+    # docs/model.md §16: built with the node values of t = 0; each release changes them
+    # between two SolveDynamic calls (the phases end at every release).
+    model = build_span(system.at(0.0), uf=uf)
     built = time.perf_counter()
     ss = _dynamic_settings(method, kind, rtol_v, atol_v, options)
-    status, message, stats, _ = run_phases(model, ss, _phases(kind, t_end, h), timeout,
-                                           guard=kind == "adaptive")
+    status, message, stats, _ = run_phases(
+        model, ss, _phases(kind, t_end, h, releases), timeout, guard=kind == "adaptive",
+        before_phase=lambda t: model.set_node_values(*system.node_values_at(t)))
     integrated = time.perf_counter()
     times, coords, vels, forces, extras = _histories(model)
     stats.update(build_s=built - started, integrate_s=integrated - built,
@@ -291,6 +314,12 @@ def _member_forces_now(model: SpanModel) -> np.ndarray:
     return np.array([float(model.mbs.GetObjectOutput(o, out)) for o in model.members.reshape(-1)])
 
 
+def _slack_links(model: SpanModel) -> int:
+    """Links whose current length is not above l_0 (Exudyn's own ``Distance`` output)."""
+    out, l0 = exu.OutputVariableType.Distance, model.system.link_length
+    return sum(float(model.mbs.GetObjectOutput(o, out)) <= l0 for o in model.links.reshape(-1))
+
+
 def static_span(system, q_start: np.ndarray, *, uf: str = "symbolic"
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Static equilibrium of the chain after shedding, by Exudyn's ``SolveStatic``.
@@ -323,7 +352,9 @@ def static_span(system, q_start: np.ndarray, *, uf: str = "symbolic"
         raise ValueError(f"q_start has shape {q_start.shape}: must be ({dof},)")
     if not np.all(np.isfinite(q_start)):
         raise ValueError("q_start must be finite")
-    model = build_span(system, uf=uf)
+    # A hanging chain at rest has every link taut, where the two link laws agree (docs/model.md
+    # §16): Newton runs on the smooth linear law, and a slack link at the result is an error.
+    model = build_span(replace(system, tension_only=False), uf=uf)
     # After Assemble (done by build_span): Assemble would re-read the nodes' initial values.
     # Zero velocities: SolveStatic evaluates the damping terms with the stored ones.
     model.set_initial_state(q_start, np.zeros(dof))
@@ -341,6 +372,10 @@ def static_span(system, q_start: np.ndarray, *, uf: str = "symbolic"
     forces = _member_forces_now(model)
     model.set_initial_state(q, np.zeros(dof))
     worst = float(np.max(np.abs(static_residual(model))))
+    slack = _slack_links(model)
+    if system.tension_only and slack:
+        raise StaticSolveError(f"SolveStatic result has {slack} slack links: not an "
+                               f"equilibrium of tension-only links")
     if not worst <= STATIC_FORCE_TOLERANCE:
         raise StaticSolveError(f"SolveStatic result has max |net force| {worst:.3g} N "
                                f"> {STATIC_FORCE_TOLERANCE:g} N")

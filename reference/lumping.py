@@ -206,6 +206,7 @@ def nominal_geometry(bundle: str, spacing: float) -> tuple[np.ndarray, np.ndarra
     """Nominal (X, Z) of the subconductors, z down (docs/model.md §1 table) [m]."""
     s = spacing
     table = {
+        "single": [(0.0, 0.0)],  # docs/model.md §16: one conductor, no spacer
         "twin": [(0.0, 0.0), (s, 0.0)],
         "triple": [(0.0, 0.0), (-s / 2, math.sqrt(3) * s / 2), (s / 2, math.sqrt(3) * s / 2)],
         "quad": [(0.0, 0.0), (0.0, s), (s, 0.0), (s, s)],
@@ -259,7 +260,7 @@ def _exact_table(state: CableState, half_range: float) -> ExactCableTable:
     return ExactCableTable(knots, np.ascontiguousarray(spline.c[::-1].T))
 
 
-def _cable_damping(scene: Scene, state: CableState, diameter: float) -> tuple[float, float]:
+def cable_damping(scene: Scene, state: CableState, diameter: float) -> tuple[float, float]:
     """(d_1 [N s/m], d_2 [kg/m]) of one cable state for the reading ``model.cable_damping``.
 
     ``paper`` (docs/model.md §6): d_1 = 2 xi_c sqrt(EA mu + E_ice rho_ice A_ice^2),
@@ -350,7 +351,7 @@ def _lump(scene: Scene) -> LumpedSystem:
     # Spacer: every pair joined, rest length = nominal distance.
     ls = scene["spacer.length"]
     nominal_x, nominal_z = nominal_geometry(scene.bundle, ls)
-    members = np.array(list(itertools.combinations(range(n), 2)), dtype=int)
+    members = np.array(list(itertools.combinations(range(n), 2)), dtype=int).reshape(-1, 2)
     rest = np.hypot(nominal_x[members[:, 1]] - nominal_x[members[:, 0]],
                     nominal_z[members[:, 1]] - nominal_z[members[:, 0]])
     a_s, e_s, rho_s = scene["spacer.area"], scene["spacer.youngs_modulus"], scene["spacer.density"]
@@ -362,7 +363,7 @@ def _lump(scene: Scene) -> LumpedSystem:
     mass = np.array([frac * s.mass_per_length * span for s in state]) + spacer_mass / n
 
     dia = np.where(is_bare, d, d + 2 * b)
-    d1, d2 = np.array([_cable_damping(scene, s, di) for s, di in zip(state, dia)]).T
+    d1, d2 = np.array([cable_damping(scene, s, di) for s, di in zip(state, dia)]).T
 
     law = scene["model.cable_law"]
     w_fit = cable.fit_points(half_range)

@@ -13,11 +13,12 @@ from typing import Any, Callable
 
 from reference import units
 
-BUNDLES: dict[str, int] = {"twin": 2, "triple": 3, "quad": 4}
+BUNDLES: dict[str, int] = {"single": 1, "twin": 2, "triple": 3, "quad": 4}
 """Bundle name -> number of subconductors n."""
 
-DEFAULT_SHEDDING: dict[str, int] = {"twin": 2, "triple": 3, "quad": 4}
-"""docs/model.md §1 [choice]: a bottom subconductor sheds (1-based index)."""
+DEFAULT_SHEDDING: dict[str, int] = {"single": 1, "twin": 2, "triple": 3, "quad": 4}
+"""docs/model.md §1 [choice]: a bottom subconductor sheds (1-based index); the single
+conductor of docs/model.md §16 sheds itself."""
 
 MAX_ICE_THICKNESS_M = 0.2
 """Upper bound of ``ice.thickness`` [m]: radial glaze beyond 200 mm is outside any design code."""
@@ -41,6 +42,10 @@ FIT_RANGE_NAMES = ("auto", "delta-f")
 """Named values of ``model.fit_half_range``: max(1 m, 2 Delta f) (default), or Delta f itself."""
 FORMULATIONS = ("lumped", "span")
 SPAN_DAMPINGS = ("lumped-equivalent", "modal")
+LINK_LAWS = ("tension-only", "linear")
+"""docs/model.md §16: a link cannot push (default), or the §13 linear law as a reading."""
+SHEDDING_MODES = ("instant", "propagating")
+"""docs/model.md §16: all ice at t = 0, or a wave along the span (span formulation only)."""
 # Design checks (comparison/design.py): optional, None = not given.
 DESIGN_KEYS = ("spacer.rated_load", "model.rotation_limit_deg")
 """Keys that judge a run, not drive it; None means "not given" (no utilisation / the bundle's
@@ -224,6 +229,18 @@ PARAMETERS: tuple[Parameter, ...] = (
        f"must be one of {', '.join(SPAN_DAMPINGS)}", lambda v: v in SPAN_DAMPINGS, str),
     _p("span.axial_damping_ratio", 0.05, "-", "axial link dashpot zeta_ax (docs/model.md §13 [choice])",
        "must be >= 0", _non_negative, plausible=(0.0, DAMPING_RATIO_MAX), slips=("%",)),
+    # docs/model.md §16: links that cannot push, shedding that runs along the span.
+    _p("span.link_law", "tension-only", "", "chain links: tension-only (no force, no dashpot "
+       "while shorter than l_0; a cable cannot push) or linear (the §13 law, docs/model.md §16)",
+       f"must be one of {', '.join(LINK_LAWS)}", lambda v: v in LINK_LAWS, str),
+    _p("shedding.mode", "instant", "", "instant (all ice at t = 0) or propagating (node j sheds "
+       "at |y_j - y_s| / v_s; span formulation only, docs/model.md §16)",
+       f"must be one of {', '.join(SHEDDING_MODES)}", lambda v: v in SHEDDING_MODES, str),
+    _p("shedding.start", 0.5, "-", "where a propagating shed starts, as a fraction of the span "
+       "(0.5: from mid-span towards both supports; 0: end to end)", "must be in [0, 1]",
+       lambda v: 0.0 <= v <= 1.0),
+    _p("shedding.speed", 100.0, "m/s", "speed v_s of a propagating shed along the span "
+       "(docs/model.md §16 [choice])", plausible=(0.1, 1e4), slips=("km/h",)),
     # Design checks: they judge a run (utilisation, roll-over), the dynamics do not see them.
     _p("spacer.rated_load", None, "N", "rated axial load of a spacer member; the peak |member "
        "force| over it is the utilisation (default: none given, no utilisation)",

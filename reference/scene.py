@@ -222,6 +222,11 @@ class Scene:
                 f"spacer.critical_elongation = {v['spacer.critical_elongation']!r}: must be < "
                 f"spacer.length = {v['spacer.length']:g} m")
         self._check_span_relations(v)
+        if v["shedding.mode"] == "propagating" and v["model.formulation"] != "span":
+            raise SceneError(
+                f"shedding.mode = 'propagating': needs model.formulation = 'span', not "
+                f"{v['model.formulation']!r} (the lumped model has one mass per conductor and "
+                f"cannot express a wave along the span, docs/model.md §16)")
 
     @staticmethod
     def _check_span_relations(v: Mapping[str, Any]) -> None:

@@ -172,7 +172,7 @@ def step_loop(solver_class: type, label: str, f, y0: np.ndarray, grid: np.ndarra
     f : callable
         ``f(t, y) -> dy/dt``.
     y0 : numpy.ndarray
-        State at ``grid[0] = 0`` (q, v).
+        State at ``grid[0]`` (q, v): 0, or the restart time of a run in phases.
     grid : numpy.ndarray
         Output times [s], ending at t_end.
     rtol, atol, max_step, timeout : float
@@ -190,10 +190,10 @@ def step_loop(solver_class: type, label: str, f, y0: np.ndarray, grid: np.ndarra
     """
     t_end = float(grid[-1])
     start = time.perf_counter()
-    solver = solver_class(f, 0.0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
-                          **options)
-    ts, interpolants, chunks = [0.0], [], [y0[None, :]]
-    next_sample = 1  # grid[0] = 0 is y0 itself
+    solver = solver_class(f, float(grid[0]), y0, t_end, rtol=rtol, atol=atol,
+                          max_step=max_step, **options)
+    ts, interpolants, chunks = [float(grid[0])], [], [y0[None, :]]
+    next_sample = 1  # grid[0] is y0 itself
     status, message = Status.SUCCESS, "reached t_end"
     steps = 0
     while solver.status == "running":
@@ -277,6 +277,8 @@ def insert_force_peak(times: np.ndarray, y: np.ndarray, dense, n_dof: int,
         return forces_of(state[:n_dof], state[n_dof:])
 
     signed = forces_of(y[:, :n_dof], y[:, n_dof:])
+    if signed.size == 0:  # no member (the single conductor of docs/model.md §16)
+        return times, y, signed
     forces = np.abs(signed)
     k, member = np.unravel_index(np.argmax(forces), forces.shape)
     lo, hi = times[max(k - 1, 0)], times[min(k + 1, len(times) - 1)]

@@ -3,7 +3,9 @@
 State ``y = (q, v)``, q the displacement of every free node from its iced static position,
 ``q.reshape(n, N-1, 3)`` (see :mod:`reference.span_system`).  Forces on the free nodes:
 
-* links: linear elastic with an axial dashpot, ``T = (EA/l_0)(length - l_0) + c_ax dlength/dt``;
+* links: linear elastic with an axial dashpot, ``T = (EA/l_0)(length - l_0) + c_ax dlength/dt``,
+  and by default (docs/model.md §16, ``SpanSystem.tension_only``) no force at all, spring nor
+  dashpot, while a link is shorter than l_0: a cable cannot push;
 * spacer members between the nodes of one station: the docs/model.md §5 law plus its dashpot, on the
   3-D distance of the two nodes (at rest the nodes of a station share y);
 * gravity: the node weights after shedding, +z (kept: the chain's static balance is the links'
@@ -159,11 +161,23 @@ def link_kinematics(eq: SpanEquations, q, v):
     return e, length, rate, dv
 
 
+def link_law(system: SpanSystem, length, rate):
+    """Axial force of links of these lengths [m] and elongation rates [m/s], tension positive [N].
+
+    The §13 law ``(EA/l_0)(length - l_0) + c_ax rate``; with ``system.tension_only`` (docs/model.md
+    §16) zero while the link is shorter than l_0 (its dashpot then acts only while taut, so a
+    taut link closing fast may still carry a small dashpot compression).
+    """
+    tension = system.link_stiffness * (length - system.link_length) + system.link_damping * rate
+    if system.tension_only:
+        tension = np.where(length > system.link_length, tension, 0.0)
+    return tension
+
+
 def link_tensions(eq: SpanEquations, q, v):
     """Axial force of every link, spring plus dashpot, tension positive [N]; (..., n, N)."""
-    s = eq.system
     _, length, rate, _ = link_kinematics(eq, q, v)
-    return s.link_stiffness * (length - s.link_length) + s.link_damping * rate
+    return link_law(eq.system, length, rate)
 
 
 def member_kinematics(eq: SpanEquations, q, v):
@@ -206,14 +220,13 @@ def _reactions(e: np.ndarray, tension: np.ndarray) -> np.ndarray:
 
 def support_reactions(eq: SpanEquations, q, v):
     """Force each chain exerts on its supports (left, right), (x, y, z) [N]; (..., n, 2, 3)."""
-    s = eq.system
     e, length, rate, _ = link_kinematics(eq, q, v)
-    return _reactions(e, s.link_stiffness * (length - s.link_length) + s.link_damping * rate)
+    return _reactions(e, link_law(eq.system, length, rate))
 
 
 def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
-                   chunk: int = 2000) -> tuple[np.ndarray, np.ndarray]:
-    """Largest link tension and the support reactions of every sample of a run.
+                   chunk: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Largest and smallest link force and the support reactions of every sample of a run.
 
     Parameters
     ----------
@@ -223,19 +236,20 @@ def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
 
     Returns
     -------
-    max_tension : numpy.ndarray, shape (n_t,)
-        Max over all links of the axial force, spring plus dashpot [N].
+    max_tension, min_tension : numpy.ndarray, shape (n_t,)
+        Max and min over all links of the axial force, spring plus dashpot [N].
     reactions : numpy.ndarray, shape (n_t, n, 2, 3)
         As :func:`support_reactions` [N].
     """
     s = eq.system
-    peaks, reactions = [], []
+    peaks, lows, reactions = [], [], []
     for lo in range(0, len(q), chunk):
         e, length, rate, _ = link_kinematics(eq, q[lo:lo + chunk], v[lo:lo + chunk])
-        tension = s.link_stiffness * (length - s.link_length) + s.link_damping * rate
+        tension = link_law(s, length, rate)
         peaks.append(tension.max(axis=(-2, -1)))
+        lows.append(tension.min(axis=(-2, -1)))
         reactions.append(_reactions(e, tension))
-    return np.concatenate(peaks), np.concatenate(reactions)
+    return np.concatenate(peaks), np.concatenate(lows), np.concatenate(reactions)
 
 
 def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -254,19 +268,22 @@ def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     e = d / length[..., None]
     tension = (s.link_stiffness * (length - s.link_length)
                + s.link_damping * np.einsum("ijk,ijk->ij", e, dv))
+    if s.tension_only:
+        tension[length <= s.link_length] = 0.0
     pull = tension[..., None] * e  # force of each link on its start node
     forces = pull[:, 1:] - pull[:, :-1]  # free node k: link k+1 starts, link k ends there
-    at = eq.stations
-    flat_pos, flat_vel = pos.reshape(-1, 3), vel.reshape(-1, 3)
-    dm = flat_pos[eq.member_end] - flat_pos[eq.member_start]  # (m, S, 3)
-    dvm = flat_vel[eq.member_end] - flat_vel[eq.member_start]
-    mlength = np.sqrt(np.einsum("ijk,ijk->ij", dm, dm))
-    em = dm / mlength[..., None]
-    fs, _ = spacer_law(s, mlength - eq.rest_length_column)
-    member_pull = (fs + s.spacer_damping * np.einsum("ijk,ijk->ij", em, dvm))[..., None] * em
-    # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
-    forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
-        s.n, len(at), 3)
+    if len(s.members):  # the single conductor (docs/model.md §16) has no spacer
+        at = eq.stations
+        flat_pos, flat_vel = pos.reshape(-1, 3), vel.reshape(-1, 3)
+        dm = flat_pos[eq.member_end] - flat_pos[eq.member_start]  # (m, S, 3)
+        dvm = flat_vel[eq.member_end] - flat_vel[eq.member_start]
+        mlength = np.sqrt(np.einsum("ijk,ijk->ij", dm, dm))
+        em = dm / mlength[..., None]
+        fs, _ = spacer_law(s, mlength - eq.rest_length_column)
+        member_pull = (fs + s.spacer_damping * np.einsum("ijk,ijk->ij", em, dvm))[..., None] * em
+        # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
+        forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
+            s.n, len(at), 3)
     return forces.ravel() + eq.gravity_force - (eq.viscous + eq.aero * np.abs(v)) * v
 
 
@@ -291,15 +308,17 @@ def _element_blocks(stiffness, damping, force, e, length, dv):
 
     For a two-node element with force ``F = F_el(length) + c e.dv`` on the start node along e:
     ``K = F_el' e e^T + c e ((I - e e^T) dv)^T / length + F (I - e e^T)/length``,
-    ``C = c e e^T``.  Arrays over elements; stiffness F_el' and force F per element, c scalar.
+    ``C = c e e^T``.  Arrays over elements; stiffness F_el' and force F per element, c a scalar
+    or one per element (a slack tension-only link has c = 0).
     """
     eet = e[..., :, None] * e[..., None, :]
     proj = np.eye(3) - eet
     proj_dv = np.einsum("...ij,...j->...i", proj, dv)
+    c = np.asarray(damping)[..., None, None]
     k = (stiffness[..., None, None] * eet
-         + damping * e[..., :, None] * proj_dv[..., None, :] / length[..., None, None]
+         + c * e[..., :, None] * proj_dv[..., None, :] / length[..., None, None]
          + force[..., None, None] * proj / length[..., None, None])
-    return k, damping * eet
+    return k, c * eet
 
 
 def _scatter(pattern: _BlockPattern, blocks: np.ndarray) -> np.ndarray:
@@ -314,9 +333,11 @@ def force_jacobians(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
     s = eq.system
     dof = s.n_dof
     e, length, rate, dv = link_kinematics(eq, q, v)
-    tension = s.link_stiffness * (length - s.link_length) + s.link_damping * rate
-    kl, cl = _element_blocks(np.full_like(length, s.link_stiffness), s.link_damping, tension,
-                             e, length, dv)
+    tension = link_law(s, length, rate)
+    # A slack tension-only link has neither spring nor dashpot: its blocks vanish.
+    taut = (length > s.link_length) if s.tension_only else np.ones_like(length, dtype=bool)
+    kl, cl = _element_blocks(np.where(taut, s.link_stiffness, 0.0),
+                             np.where(taut, s.link_damping, 0.0), tension, e, length, dv)
     em, mlength, dl, mrate, mdv = member_kinematics(eq, q, v)
     fs, tangent = spacer_law(s, dl)
     km, cm = _element_blocks(tangent, s.spacer_damping, fs + s.spacer_damping * mrate,
@@ -368,7 +389,10 @@ def energy(eq: SpanEquations, q, v):
     vel = np.asarray(v).reshape(lead + (s.n, s.n_free, 3))
     kinetic = 0.5 * np.sum(s.mass[..., None] * vel**2, axis=(-3, -2, -1))
     _, length, _, _ = link_kinematics(eq, q, v)
-    links = 0.5 * s.link_stiffness * np.sum((length - s.link_length) ** 2, axis=(-2, -1))
+    stretch = length - s.link_length
+    if s.tension_only:  # a slack link stores nothing
+        stretch = np.maximum(stretch, 0.0)
+    links = 0.5 * s.link_stiffness * np.sum(stretch ** 2, axis=(-2, -1))
     _, _, dl, _, _ = member_kinematics(eq, q, v)
     d0 = s.critical_elongation
     outer = (s.spacer_cubic * d0**4 / 4 + s.spacer_offset * (np.abs(dl) - d0)

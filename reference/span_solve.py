@@ -13,12 +13,14 @@ Jacobian, so it gets the analytic one densified (or its own finite differences).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy import sparse
-from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 from scipy.sparse.linalg import spsolve
 
-from reference.result import MethodError, Trajectory
+from reference.result import MethodError, Status, Trajectory
 from reference.sampling import sample_times
 from reference.solve import finish_history, step_loop
 from reference.span_ode import (SpanEquations, energy, force_jacobians, jacobian,
@@ -91,7 +93,8 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     -------
     Trajectory
         Coordinates and velocities (n_t, 3n(N-1)); member forces (n_t, S*m) station-major;
-        extras ``"max_link_tension_N"`` (n_t,) and ``"support_reactions_N"`` (n_t, n, 2, 3).
+        extras ``"max_link_tension_N"``, ``"min_link_tension_N"`` (n_t,) and
+        ``"support_reactions_N"`` (n_t, n, 2, 3) [N].
     """
     solver_class, implicit = check_method(method, jac)
     rtol = DEFAULT_RTOL if rtol is None else rtol
@@ -101,28 +104,67 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     for name, tol in (("rtol", rtol), ("atol", atol)):
         if not (np.isfinite(tol) and tol > 0):
             raise MethodError(f"{name} = {tol!r}: must be a finite number > 0")
-    eq = SpanEquations(system)
-    options = _jacobian_option(eq, method, jac) if implicit else {}
     dof = system.n_dof
-    y0 = np.zeros(2 * dof)  # at rest in the iced statics; the shedding is in the weights
     grid = sample_times(t_end)
-
-    times, y, dense, status, message, stats, wall = step_loop(
-        solver_class, method, lambda t, y: rhs(t, y, eq), y0, grid, rtol=rtol, atol=atol,
-        max_step=max_step, timeout=timeout, n_dof=dof, options=options)
+    # docs/model.md §16: no step across a release; the run stops at every t_j and restarts with
+    # the new node values from the state there (velocity unchanged).
+    bounds = (0.0, *system.release_instants(t_end), t_end)
+    y_start = np.zeros(2 * dof)  # at rest in the iced statics; the shedding is in the weights
+    times_parts, y_parts, ts, interpolants = [], [], [0.0], []
+    stats: dict = {}
+    wall = 0.0
+    status, message = None, ""
+    for k, (t0, t1) in enumerate(zip(bounds[:-1], bounds[1:])):
+        eq = SpanEquations(system.at(t0))
+        options = _jacobian_option(eq, method, jac) if implicit else {}
+        inner = grid[(grid > t0) & (grid < t1)]
+        phase_grid = np.concatenate([[t0], inner, [t1]])
+        left = None if timeout is None else timeout - wall
+        if left is not None and left <= 0.0:
+            status, message = Status.TIMEOUT, (f"wall-clock limit {timeout:g} s reached at "
+                                               f"t = {t0:g} s")
+            break
+        p_times, p_y, dense, status, message, p_stats, p_wall = step_loop(
+            solver_class, method, lambda t, y, eq=eq: rhs(t, y, eq), y_start, phase_grid,
+            rtol=rtol, atol=atol, max_step=max_step, timeout=left, n_dof=dof, options=options)
+        first = 0 if k == 0 else 1  # a restart's first sample is the last one of the phase before
+        times_parts.append(p_times[first:])
+        y_parts.append(p_y[first:])
+        if dense is not None:
+            ts.extend(dense.ts[1:])
+            interpolants.extend(dense.interpolants)
+        stats = _add_stats(stats, p_stats)
+        wall += p_wall
+        if not status.ok or len(p_times) < len(phase_grid):
+            break
+        y_start = p_y[-1]
+    times, y = np.concatenate(times_parts), np.concatenate(y_parts)
+    dense = OdeSolution(ts, interpolants) if interpolants else None
+    eq = SpanEquations(system)  # member forces do not depend on the node values
     times, y, forces, status, message = finish_history(
         times, y, dense, dof, lambda q, v: member_forces(eq, q, v), status, message)
     coords, vels = y[:, :dof], y[:, dof:]
     settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if implicit else None,
                 "max_step": None if np.isinf(max_step) else max_step,
                 "segments": system.segments}
-    max_tension, reactions = link_histories(eq, coords, vels)
-    extras = {"max_link_tension_N": max_tension, "support_reactions_N": reactions}
+    if bounds[1:-1]:
+        settings["release_instants"] = len(bounds) - 2
+    max_tension, min_tension, reactions = link_histories(eq, coords, vels)
+    extras = {"max_link_tension_N": max_tension, "min_link_tension_N": min_tension,
+              "support_reactions_N": reactions}
     return Trajectory(
         engine="reference", method=method, settings=settings, times=times, coordinates=coords,
         velocities=vels, member_forces=forces, status=status,
         message=message, stats=stats, wall_time_s=wall, extras=extras,
     )
+
+
+def _add_stats(total: dict, part: dict) -> dict:
+    """Solver counts of two phases added (None, unknown, stays None)."""
+    if not total:
+        return dict(part)
+    return {key: None if total[key] is None or part[key] is None else total[key] + part[key]
+            for key in total}
 
 
 def static_span(system: SpanSystem, q_start: np.ndarray, *,
@@ -157,6 +199,13 @@ def static_span(system: SpanSystem, q_start: np.ndarray, *,
     SpanStaticSolveError
         If the residual does not fall below ``tol``.
     """
+    if system.tension_only:
+        # A hanging chain at rest has every link taut, where the two laws agree; the smooth
+        # linear law keeps Newton off the zero stiffness of links a start state slackens.
+        # The end state is checked with the tension-only forces themselves.
+        q, _ = static_span(replace(system, tension_only=False), q_start, tol=tol,
+                           max_iterations=max_iterations)
+        q_start = q
     eq = SpanEquations(system)
     zero = np.zeros(system.n_dof)
     q = np.array(q_start, dtype=float)

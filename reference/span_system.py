@@ -18,11 +18,11 @@ Conventions, written once here:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from reference.lumping import LumpedSystem, lump
+from reference.lumping import LumpedSystem, cable_damping, lump
 from reference.scene import Scene, SceneError
 from reference.span_statics import ChainShape, ChainStaticsError, hang, link_length_for_tension
 
@@ -112,6 +112,11 @@ class SpanSystem:
     iced_tension: float
     bare_sag: float
     iced_sag: float
+    tension_only: bool
+    release_time: np.ndarray
+    dashpot_iced: np.ndarray
+    drag_iced: np.ndarray
+    dashpot_partial: np.ndarray
 
     @property
     def sag_difference(self) -> float:
@@ -132,6 +137,38 @@ class SpanSystem:
     def free_static_positions(self) -> np.ndarray:
         """Iced static positions of the free nodes, shape (n, N-1, 3) [m]."""
         return self.static_positions[:, 1:-1, :]
+
+    def release_instants(self, t_end: float) -> tuple[float, ...]:
+        """The distinct release times t_j in (0, t_end), increasing [s]: where an integrator
+        must stop and restart (docs/model.md §16; none for an instant shed)."""
+        times = np.unique(self.release_time[np.isfinite(self.release_time)])
+        return tuple(float(t) for t in times if 0.0 < t < t_end)
+
+    def node_values_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Mass [kg], weight [N], c_1' [N s/m] and c_2' [kg/m] of every node, shape (n, N-1)
+        each, from time t on (a node released at exactly t is already bare).
+
+        At t = 0 of an instant shed (and for t past the last release) these are the arrays
+        ``mass``, ``weight``, ``dashpot``, ``drag`` themselves, not copies.
+        """
+        # inf: a chain that keeps its ice, whose values never change.
+        released = self.release_time <= t
+        settled = released | ~np.isfinite(self.release_time)
+        if np.all(settled):
+            return self.mass, self.weight, self.dashpot, self.drag
+        whole_chain = np.all(settled, axis=1, keepdims=True)
+        mass = np.where(released, self.mass, self.mass_iced)
+        dashpot = np.where(released, np.where(whole_chain, self.dashpot, self.dashpot_partial),
+                           self.dashpot_iced)
+        return mass, mass * self.gravity, dashpot, np.where(released, self.drag, self.drag_iced)
+
+    def at(self, t: float) -> "SpanSystem":
+        """This system with the node values of time t (:meth:`node_values_at`): the system an
+        integrator runs between two release times."""
+        mass, weight, dashpot, drag = self.node_values_at(t)
+        if mass is self.mass:
+            return self
+        return replace(self, mass=mass, weight=weight, dashpot=dashpot, drag=drag)
 
     def positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of the free nodes for coordinates q (..., 3n(N-1)) -> (..., n, N-1, 3) [m]."""
@@ -173,7 +210,9 @@ def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
     ea = scene["conductor.youngs_modulus"] * scene["conductor.area"]
     mu = scene["conductor.mass_per_length"]
     shed = lumped.shed_index
-    stations = tuple(int(round(s * segments)) for s in scene["spacer.positions"])
+    # The single conductor (docs/model.md §16) has no spacer: mid-span is its reporting station.
+    stations = ((segments // 2,) if n == 1 else
+                tuple(int(round(s * segments)) for s in scene["spacer.positions"]))
 
     # The bare chain under its own weight fixes l_0: horizontal tension H_0 of §2.
     h0 = lumped.bare.tension
@@ -198,7 +237,21 @@ def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
     static_positions[:, :, 1] = iced_shape.y
     static_positions[:, :, 2] = lumped.nominal_z[:, None] + iced_shape.z
 
-    dashpot, drag = _node_damping(scene, lumped, l0, iced_shape, is_bare)
+    # Damping constants per chain after shedding (the shedding chain bare: d_1, d_2, mu, H_0),
+    # before it (every chain iced), and of a shed node while its chain still holds ice.
+    d_iced = cable_damping(scene, lumped.iced, scene["conductor.diameter"]
+                           + 2.0 * scene["ice.thickness"])
+    mu_after = np.where(is_bare, lumped.bare.mass_per_length, lumped.iced.mass_per_length)
+    h_iced = np.full(n, iced_shape.horizontal_tension)
+    dashpot, drag = _node_damping(scene, l0, lumped.structural_damping, lumped.aero_damping,
+                                  mu_after, np.where(is_bare, lumped.bare.tension, h_iced))
+    dashpot_iced, drag_iced = _node_damping(scene, l0, np.full(n, d_iced[0]),
+                                            np.full(n, d_iced[1]),
+                                            np.full(n, lumped.iced.mass_per_length), h_iced)
+    dashpot_partial, _ = _node_damping(scene, l0, lumped.structural_damping,
+                                       lumped.aero_damping, mu_after, h_iced)
+    release_time = np.full((n, segments - 1), np.inf)
+    release_time[shed] = _release_times(scene, iced_shape.y[1:-1])
     link_stiffness = ea / l0
     zeta_ax = scene["span.axial_damping_ratio"]
     return SpanSystem(
@@ -214,7 +267,18 @@ def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
         spacer_damping=lumped.spacer_damping, shed_index=shed, gravity=g,
         iced_tension=iced_shape.horizontal_tension, bare_sag=bare_shape.mid_span_sag,
         iced_sag=iced_shape.mid_span_sag,
+        tension_only=scene["span.link_law"] == "tension-only", release_time=release_time,
+        dashpot_iced=dashpot_iced, drag_iced=drag_iced, dashpot_partial=dashpot_partial,
     )
+
+
+def _release_times(scene: Scene, y: np.ndarray) -> np.ndarray:
+    """t_j = |y_j - y_s| / v_s of docs/model.md §16 for nodes at static y [m]; 0 if instant."""
+    if scene["shedding.mode"] == "instant":
+        return np.zeros_like(y)
+    start = scene["shedding.start"] * scene["span.length"]
+    # Rounded to 1 ns: nodes mirrored about y_s then share one release (one restart).
+    return np.round(np.abs(y - start) / scene["shedding.speed"], 9)
 
 
 def _nearest_mid_span(stations: tuple[int, ...], segments: int) -> int:
@@ -223,23 +287,25 @@ def _nearest_mid_span(stations: tuple[int, ...], segments: int) -> int:
     return distance.index(min(distance))
 
 
-def _node_damping(scene: Scene, lumped: LumpedSystem, l0: float, iced_shape: ChainShape,
-                  is_bare: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """c_1' [N s/m] and c_2' [kg/m] per node after shedding, both readings of docs/model.md §13.
+def _node_damping(scene: Scene, l0: float, d1: np.ndarray, d2: np.ndarray,
+                  mu_tilde: np.ndarray, tension: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """c_1' [N s/m] and c_2' [kg/m] per node, both readings of docs/model.md §13.
 
-    Per subconductor from its own state after shedding (the shedding one bare: mu, H_0, D).
+    Parameters
+    ----------
+    d1, d2 : numpy.ndarray, shape (n,)
+        d_1 [N s/m] and d_2 [kg/m] of docs/model.md §6 per chain (lumped-equivalent reading).
+    mu_tilde, tension : numpy.ndarray, shape (n,)
+        mu~ [kg/m] and H [N] per chain (modal reading).
     """
     free, span = scene["span.segments"] - 1, scene["span.length"]
     if scene["model.span_damping"] == "lumped-equivalent":
-        # d_1, d_2 of §6 (per subconductor, bare values for the shedding one), spread so that
-        # the first mode decays as the lumped mass does.
-        c1 = 2.0 * lumped.structural_damping * l0 / span
-        c2 = 0.75 * math.pi * lumped.aero_damping * l0 / span
+        # d_1, d_2 of §6 spread so that the first mode decays as the lumped mass does.
+        c1 = 2.0 * d1 * l0 / span
+        c2 = 0.75 * math.pi * d2 * l0 / span
     else:
-        mu_tilde = np.where(is_bare, lumped.bare.mass_per_length, lumped.iced.mass_per_length)
-        tension = np.where(is_bare, lumped.bare.tension, iced_shape.horizontal_tension)
         omega_1 = math.pi / span * np.sqrt(tension / mu_tilde)
         c1 = 2.0 * scene["conductor.damping_ratio"] * omega_1 * mu_tilde * l0
         # The real drag of l_0 of conductor: d_2 of §6 is 1/2 C_D rho (D + 2b) L.
-        c2 = lumped.aero_damping * l0 / span
+        c2 = d2 * l0 / span
     return np.tile(c1[:, None], (1, free)), np.tile(c2[:, None], (1, free))

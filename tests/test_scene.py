@@ -72,7 +72,7 @@ def test_unknown_key_gets_did_you_mean():
 
 
 def test_unknown_bundle_and_table(tmp_path):
-    assert "must be one of twin, triple, quad" in _error(lambda: Scene("hexa"))
+    assert "must be one of single, twin, triple, quad" in _error(lambda: Scene("hexa"))
     f = tmp_path / "s.toml"
     f.write_text('bundle = "quad"\n[spacers]\nlength = 0.4\n')
     assert "did you mean '[spacer]'" in _error(lambda: from_toml(f))
