@@ -44,8 +44,9 @@ def test_every_cited_section_has_a_heading():
 
 
 def test_model_has_sections_1_to_14_in_order():
+    # and any later ones (§15 the frame spacer, §16 the wave) after them, in order
     numbers = [int(m[1]) for m in re.finditer(r"^## (\d+)\. ", MODEL.read_text(encoding="utf-8"), re.M)]
-    assert numbers == list(range(1, 15))
+    assert numbers[:14] == list(range(1, 15)) and numbers == sorted(set(numbers))
 
 
 def test_every_choice_says_why():
