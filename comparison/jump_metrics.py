@@ -5,7 +5,8 @@
     over the run [m] (lumped: of its one mass, which starts Delta f below its bare equilibrium,
     so its rise is Delta f - z).
 ``jump_station``
-    Where that node sits, as a fraction of the span [-] (lumped: 0.5, its mass is mid-span).
+    Where that node sits, as a fraction of the shedding span from its first end [-] (lumped:
+    0.5, its mass is mid-span; in a line section a node of another span lies outside [0, 1]).
 ``jump_at_reporting_station_m``
     The largest rise of the shedding subconductor's node at the reporting station [m].
 ``max_support_tension_N`` (span)
@@ -51,7 +52,7 @@ def span_jump_metrics(system, trajectory: Trajectory) -> dict[str, float]:
     reactions = np.linalg.norm(trajectory.extras["support_reactions_N"], axis=-1)
     return {
         "max_jump_m": float(np.max(rise)),
-        "jump_station": float(y[node] / system.span),
+        "jump_station": float(y[node] / system.span - system.shed_span),
         "jump_at_reporting_station_m": float(np.max(rise[:, report])),
         "max_support_tension_N": float(np.max(reactions)),
         "min_link_tension_N": float(np.min(trajectory.extras["min_link_tension_N"])),

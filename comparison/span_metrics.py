@@ -137,7 +137,8 @@ def span_histories(system: SpanSystem, trajectory: Trajectory):
     nodes; every member force with the reporting station's members first (labels
     ``"s<fraction>:<i>-<j>"``); extras ``"rotation_by_station_deg"`` (n_t, S) in
     ``system.stations`` order, ``"max_link_tension_N"`` (n_t, 1) and
-    ``"support_reaction_norm_N"`` (n_t, 2n): |force on the left, right support| per chain.
+    ``"support_reaction_norm_N"`` (n_t, n (2 + S-1)): |force on the left, right support| and on
+    every string's tower point (docs/model.md §16) per chain.
     The full 3n(N-1) state is not kept (the §13 extras along the span are metrics already).
     """
     static_xz = system.free_static_positions[..., [0, 2]]
@@ -158,6 +159,6 @@ def span_histories(system: SpanSystem, trajectory: Trajectory):
     reactions = np.linalg.norm(trajectory.extras["support_reactions_N"], axis=-1)
     extras = {"rotation_by_station_deg": theta,
               "max_link_tension_N": np.asarray(trajectory.extras["max_link_tension_N"])[:, None],
-              "support_reaction_norm_N": reactions.reshape(n_t, 2 * system.n)}
+              "support_reaction_norm_N": reactions.reshape(n_t, -1)}
     return Histories(trajectory.times, theta[:, report], clamped[..., 0], clamped[..., 2],
                      forces.reshape(n_t, -1), labels, extras)

@@ -20,13 +20,15 @@ written:
    ``ObjectConnectorCartesianSpringDamper`` from the ground (marker at the node's reference
    position) to the node, zero stiffness, whose user function returns the viscous force
    c_1' v (x, y and z) plus the drag c_2' v|v| (x and z only).
-5. **spacer members at each station** (:func:`_add_spacer_members`): one
+5. **suspension strings of a line section** (:func:`_add_strings`, docs/model.md §16): a
+   tension-only spring-damper from each tower point to its junction node.
+6. **spacer members at each station** (:func:`_add_spacer_members`): one
    ``ObjectConnectorSpringDamper`` per member between the station's nodes, with the lumped
    model's own user function (:func:`multibody.build.spacer_member_force`, docs/model.md §5) and
    an explicit rest length.
-6. **sensors** (:func:`_add_sensors`): node displacements and velocities, every member's and
+7. **sensors** (:func:`_add_sensors`): node displacements and velocities, every member's and
    every link's ``ForceLocal`` and the support links' ``Force``, stored in memory.
-7. ``mbs.Assemble()``.
+8. ``mbs.Assemble()``.
 
 Coordinates.  The project's span frame is (x, y, z): x across the bundle, y along the span,
 z DOWN.  Exudyn's frame here is (X, Y, Z) = (x, y, -z), Z up, so gravity points to -Z.
@@ -202,8 +204,9 @@ class SpanModel:
         ForceLocal of every member.
     link_sensors : numpy.ndarray of object, shape (n, N)
         ForceLocal of every link.
-    support_sensors : numpy.ndarray of object, shape (n, 2)
-        Force (3 components, Exudyn frame) of the left and right support links.
+    support_sensors : numpy.ndarray of object, shape (n, 2 + S-1)
+        Force (3 components, Exudyn frame) of the left and right support links, then of the
+        strings of a line section (docs/model.md §16).
     user_functions : dict
         Every recorded user function, keyed by its constants (keeps symbolic ones alive).
     """
@@ -330,6 +333,23 @@ def _add_links(mbs, system, ground, nodes, functions: _UserFunctions):
     return links
 
 
+def _add_strings(mbs, system, ground, nodes, functions: _UserFunctions):
+    # docs/model.md §16: a junction of a line section hangs from its tower point on a
+    # tension-only string (the link's user function with no dashpot).  Marker 0 on the ground
+    # at the tower point, marker 1 on the junction: its Force output is the pull on the tower.
+    anchors = to_exudyn(system.string_anchor)
+    strings = np.empty((system.n, len(system.string_nodes)), dtype=object)
+    k = float(system.string_stiffness)
+    for (i, j), _ in np.ndenumerate(strings):
+        strings[i, j] = mbs.CreateSpringDamper(
+            itemNumbers=[ground, nodes[i, system.string_nodes[j] - 1]],
+            localPosition0=[float(c) for c in anchors[i, j]],
+            referenceLength=float(system.string_length), stiffness=k, damping=0.0, show=False)
+        functions.attach(strings[i, j], ("link", k, 0.0), "ObjectConnectorSpringDamper",
+                         lambda m: _link_user_function(m, k, 0.0))
+    return strings
+
+
 def _add_node_dampers(mbs, system, ground, nodes, functions: _UserFunctions):
     # Zero stiffness; marker 0 on the ground at the node's reference position.  The built-in
     # damping vector holds c_1' (what Exudyn would use without a user function); the user
@@ -369,7 +389,7 @@ def _add_spacer_members(mbs, system, nodes, functions: _UserFunctions):
     return members
 
 
-def _add_sensors(mbs, nodes, members, links):
+def _add_sensors(mbs, nodes, members, links, strings):
     # storeInternal=True keeps the samples in memory (no file).  The recording interval is a
     # solver setting (solution.sensors.writePeriod = 0, every step, set by the solve).
     ovt = exu.OutputVariableType
@@ -388,8 +408,9 @@ def _add_sensors(mbs, nodes, members, links):
                                                   outputVariableType=ovt.ForceLocal))
     link = each(links, lambda o: SensorObject(objectNumber=o, storeInternal=True,
                                               outputVariableType=ovt.ForceLocal))
-    support = each(links[:, [0, -1]], lambda o: SensorObject(objectNumber=o, storeInternal=True,
-                                                             outputVariableType=ovt.Force))
+    support = each(np.concatenate([links[:, [0, -1]], strings], axis=1),
+                   lambda o: SensorObject(objectNumber=o, storeInternal=True,
+                                          outputVariableType=ovt.Force))
     return disp, vel, member, link, support
 
 
@@ -423,7 +444,8 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
     links = _add_links(mbs, system, ground, nodes, functions)
     dampers = _add_node_dampers(mbs, system, ground, nodes, functions)
     members = _add_spacer_members(mbs, system, nodes, functions)
-    disp, vel, member_s, link_s, support_s = _add_sensors(mbs, nodes, members, links)
+    strings = _add_strings(mbs, system, ground, nodes, functions)
+    disp, vel, member_s, link_s, support_s = _add_sensors(mbs, nodes, members, links, strings)
     mbs.Assemble()
 
     ode2_index = np.vectorize(lambda nd: int(mbs.GetNodeODE2Index(nd)), otypes=[int])(nodes)

@@ -173,7 +173,7 @@ def _histories(model: SpanModel):
     link_forces = scalars(link)
     extras = {"max_link_tension_N": link_forces.max(axis=1),
               "min_link_tension_N": link_forces.min(axis=1),
-              "support_reactions_N": vectors(support).reshape(n_t, model.system.n, 2, 3)}
+              "support_reactions_N": vectors(support).reshape(n_t, model.system.n, -1, 3)}
     return times[keep], coords, vels, forces, extras
 
 
@@ -210,7 +210,7 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
         ``engine="multibody"``; ``coordinates``/``velocities`` (n_t, 3n(N-1)) in the span
         layout, ``member_forces`` (n_t, n_stations * m) station-major, ``extras`` with
         ``"max_link_tension_N"``, ``"min_link_tension_N"`` (n_t,) and
-        ``"support_reactions_N"`` (n_t, n, 2, 3) [N];
+        ``"support_reactions_N"`` (n_t, n, 2 + S-1, 3) [N] (dead ends, then strings);
         on failure the histories up to where it stopped.
 
     Raises

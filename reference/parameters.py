@@ -241,6 +241,19 @@ PARAMETERS: tuple[Parameter, ...] = (
        lambda v: 0.0 <= v <= 1.0),
     _p("shedding.speed", 100.0, "m/s", "speed v_s of a propagating shed along the span "
        "(docs/model.md §16 [choice])", plausible=(0.1, 1e4), slips=("km/h",)),
+    # docs/model.md §16: a line section of equal spans on suspension strings.
+    _p("section.spans", 1, "-", "equal spans in a row, dead-ended at both ends (span formulation)",
+       "must be an integer >= 1", lambda v: v >= 1, int),
+    _p("section.insulator_length", 0.0, "m", "suspension string length between two spans "
+       "(0: fixed supports, the one span of docs/model.md §13; 3 m is typical)", "must be >= 0",
+       _non_negative, plausible=(0.0, 15.0), slips=("mm", "cm")),
+    _p("section.insulator_stiffness", 1e7, "N/m", "axial stiffness of a suspension string "
+       "(tension-only)", plausible=(1e4, 1e10), slips=("kN/m", "kN/mm")),
+    _p("section.insulator_mass", 100.0, "kg", "mass of a suspension string, at its lower end "
+       "(docs/model.md §16 [choice])", "must be >= 0", _non_negative, plausible=(0.0, 2000.0)),
+    _p("shedding.span", None, "", "1-based span of the section where the ice sheds (default: "
+       "the middle one, (section.spans + 1) // 2)", "must be an integer in 1..section.spans",
+       lambda v: True, int),
     # Design checks: they judge a run (utilisation, roll-over), the dynamics do not see them.
     _p("spacer.rated_load", None, "N", "rated axial load of a spacer member; the peak |member "
        "force| over it is the utilisation (default: none given, no utilisation)",

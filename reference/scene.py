@@ -199,6 +199,8 @@ class Scene:
             raw = self.values.get(param.key, from_catalogue.get(param.key, param.default))
             if param.key == "ice.shedding_subconductor" and raw is None:
                 raw = DEFAULT_SHEDDING[self.bundle]
+            if param.key == "shedding.span" and raw is None:
+                raw = (clean["section.spans"] + 1) // 2  # the middle span (docs/model.md §16)
             if param.key == "conductor.name":
                 raw = name
             if param.key in BARE_STATE_KEYS and param.key != bare_key:
@@ -222,6 +224,7 @@ class Scene:
                 f"spacer.critical_elongation = {v['spacer.critical_elongation']!r}: must be < "
                 f"spacer.length = {v['spacer.length']:g} m")
         self._check_span_relations(v)
+        self._check_section_relations(v)
         if v["shedding.mode"] == "propagating" and v["model.formulation"] != "span":
             raise SceneError(
                 f"shedding.mode = 'propagating': needs model.formulation = 'span', not "
@@ -243,6 +246,22 @@ class Scene:
                     f"spacer.positions = {positions!r}: {s:g} is not on the node grid of "
                     f"span.segments = {segments} (s N must be an integer; nodes at multiples "
                     f"of {1 / segments:g})")
+
+    @staticmethod
+    def _check_section_relations(v: Mapping[str, Any]) -> None:
+        """A shedding span of the section; several spans only on strings (docs/model.md §16)."""
+        spans, shed = v["section.spans"], v["shedding.span"]
+        if not 1 <= shed <= spans:
+            raise SceneError(f"shedding.span = {shed}: must be an integer in 1..section.spans = "
+                             f"{spans}")
+        if spans > 1 and v["section.insulator_length"] == 0.0:
+            raise SceneError(
+                f"section.spans = {spans} with section.insulator_length = 0: fixed supports "
+                f"decouple the spans, so the other spans never move; use section.spans = 1 "
+                f"(the same motion) or strings longer than 0 m")
+        if spans > 1 and v["model.formulation"] != "span":
+            raise SceneError(f"section.spans = {spans}: needs model.formulation = 'span' (the "
+                             f"lumped model is one span, docs/model.md §16)")
 
     @property
     def n(self) -> int:

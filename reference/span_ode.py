@@ -8,6 +8,8 @@ State ``y = (q, v)``, q the displacement of every free node from its iced static
   dashpot, while a link is shorter than l_0: a cable cannot push;
 * spacer members between the nodes of one station: the docs/model.md §5 law plus its dashpot, on the
   3-D distance of the two nodes (at rest the nodes of a station share y);
+* suspension strings of a line section (docs/model.md §16): a tension-only spring from the tower
+  point to each junction node, no dashpot;
 * gravity: the node weights after shedding, +z (kept: the chain's static balance is the links'
   tension against the iced weights, so the shedding chain starts out of balance);
 * cable damping: the dashpot ``-c_1' v`` on x, y and z, the drag ``-c_2' v|v|`` on x and z.
@@ -68,6 +70,12 @@ class SpanEquations:
         station_rows = np.array(s.stations)[None, :]
         setattr_(self, "member_start", s.members[:, :1] * (segments + 1) + station_rows)
         setattr_(self, "member_end", s.members[:, 1:] * (segments + 1) + station_rows)
+        # Strings (chain-major, then junction): node index, free index, DOF base.
+        junctions = np.array(s.string_nodes, dtype=int)
+        setattr_(self, "string_rows", junctions)
+        setattr_(self, "string_free", junctions - 1)
+        string_dof = (3 * free * np.arange(n)[:, None] + 3 * (junctions[None, :] - 1)).ravel()
+        setattr_(self, "string_pattern", _pattern(np.full(len(string_dof), -1), string_dof))
 
 
 def _block(rows_base: np.ndarray, cols_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -180,6 +188,23 @@ def link_tensions(eq: SpanEquations, q, v):
     return link_law(eq.system, length, rate)
 
 
+def string_forces(eq: SpanEquations, q):
+    """Unit vectors from tower point to junction, lengths and tensions of the strings.
+
+    Returns
+    -------
+    e : numpy.ndarray, shape (..., n, S-1, 3)
+    length, tension : numpy.ndarray, shape (..., n, S-1)
+        [m], [N]; tension-only: zero while a string is not longer than its length.
+    """
+    s = eq.system
+    d = s.positions(q)[..., eq.string_free, :] - s.string_anchor
+    length = np.sqrt(np.sum(d * d, axis=-1))
+    tension = np.where(length > s.string_length,
+                       s.string_stiffness * (length - s.string_length), 0.0)
+    return d / length[..., None], length, tension
+
+
 def member_kinematics(eq: SpanEquations, q, v):
     """Geometry of every spacer member, station-major.
 
@@ -218,10 +243,19 @@ def _reactions(e: np.ndarray, tension: np.ndarray) -> np.ndarray:
     return np.stack([left, right], axis=-2)
 
 
+def _with_strings(eq: SpanEquations, q, reactions: np.ndarray) -> np.ndarray:
+    """The dead ends' reactions followed by the pull of every string on its tower point."""
+    if not len(eq.string_rows):
+        return reactions
+    e, _, tension = string_forces(eq, q)
+    return np.concatenate([reactions, tension[..., None] * e], axis=-2)
+
+
 def support_reactions(eq: SpanEquations, q, v):
-    """Force each chain exerts on its supports (left, right), (x, y, z) [N]; (..., n, 2, 3)."""
+    """Force each chain exerts on its supports, (x, y, z) [N]; (..., n, 2 + S-1, 3): the left
+    and right dead ends, then the tower point of every string of a section."""
     e, length, rate, _ = link_kinematics(eq, q, v)
-    return _reactions(e, link_law(eq.system, length, rate))
+    return _with_strings(eq, q, _reactions(e, link_law(eq.system, length, rate)))
 
 
 def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
@@ -238,7 +272,7 @@ def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
     -------
     max_tension, min_tension : numpy.ndarray, shape (n_t,)
         Max and min over all links of the axial force, spring plus dashpot [N].
-    reactions : numpy.ndarray, shape (n_t, n, 2, 3)
+    reactions : numpy.ndarray, shape (n_t, n, 2 + S-1, 3)
         As :func:`support_reactions` [N].
     """
     s = eq.system
@@ -248,7 +282,7 @@ def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
         tension = link_law(s, length, rate)
         peaks.append(tension.max(axis=(-2, -1)))
         lows.append(tension.min(axis=(-2, -1)))
-        reactions.append(_reactions(e, tension))
+        reactions.append(_with_strings(eq, q[lo:lo + chunk], _reactions(e, tension)))
     return np.concatenate(peaks), np.concatenate(lows), np.concatenate(reactions)
 
 
@@ -284,6 +318,12 @@ def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
         forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
             s.n, len(at), 3)
+    if len(eq.string_rows):  # a string pulls its junction towards the tower point
+        ds = pos[:, eq.string_rows] - s.string_anchor
+        sl = np.sqrt(np.einsum("ijk,ijk->ij", ds, ds))
+        st = s.string_stiffness * (sl - s.string_length)
+        st[sl <= s.string_length] = 0.0
+        forces[:, eq.string_free] -= (st / sl)[..., None] * ds
     return forces.ravel() + eq.gravity_force - (eq.viscous + eq.aero * np.abs(v)) * v
 
 
@@ -342,10 +382,14 @@ def force_jacobians(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
     fs, tangent = spacer_law(s, dl)
     km, cm = _element_blocks(tangent, s.spacer_damping, fs + s.spacer_damping * mrate,
                              em, mlength, mdv)
-    lp, mp = eq.link_pattern, eq.member_pattern
+    es, slength, stension = string_forces(eq, q)
+    ks, _ = _element_blocks(np.where(slength > s.string_length, s.string_stiffness, 0.0), 0.0,
+                            stension, es, slength, np.zeros_like(es))
+    lp, mp, sp = eq.link_pattern, eq.member_pattern, eq.string_pattern
     rows = np.concatenate([lp.rows, mp.rows])
     cols = np.concatenate([lp.cols, mp.cols])
-    kq = sparse.csr_matrix((np.concatenate([_scatter(lp, kl), _scatter(mp, km)]), (rows, cols)),
+    kq = sparse.csr_matrix((np.concatenate([_scatter(lp, kl), _scatter(mp, km), _scatter(sp, ks)]),
+                            (np.concatenate([rows, sp.rows]), np.concatenate([cols, sp.cols]))),
                            shape=(dof, dof))
     # Cable damping is diagonal: dashpot c_1' and the drag's slope 2 c_2' |v|.
     damping = eq.viscous + 2.0 * eq.aero * np.abs(v)
@@ -370,8 +414,8 @@ def jacobian_sparsity(eq: SpanEquations) -> sparse.csc_matrix:
     one state, e.g. the x-y coupling of a link lying in the y-z plane)."""
     dof = eq.system.n_dof
     lp, mp = eq.link_pattern, eq.member_pattern
-    rows = np.concatenate([lp.rows, mp.rows, eq.diagonal])
-    cols = np.concatenate([lp.cols, mp.cols, eq.diagonal])
+    rows = np.concatenate([lp.rows, mp.rows, eq.string_pattern.rows, eq.diagonal])
+    cols = np.concatenate([lp.cols, mp.cols, eq.string_pattern.cols, eq.diagonal])
     block = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(dof, dof))
     block.data[:] = 1.0
     identity = sparse.identity(dof, format="csr")
@@ -398,6 +442,9 @@ def energy(eq: SpanEquations, q, v):
     outer = (s.spacer_cubic * d0**4 / 4 + s.spacer_offset * (np.abs(dl) - d0)
              + s.spacer_stiffness * (dl**2 - d0**2) / 2)
     spacer = np.sum(np.where(np.abs(dl) < d0, s.spacer_cubic * dl**4 / 4, outer), axis=(-2, -1))
+    _, slength, _ = string_forces(eq, q)
+    strings = 0.5 * s.string_stiffness * np.sum(
+        np.maximum(slength - s.string_length, 0.0) ** 2, axis=(-2, -1))
     z = s.positions(q)[..., 2]
     gravity = -np.sum(s.weight * z, axis=(-2, -1))
-    return kinetic + links + spacer + gravity
+    return kinetic + links + spacer + strings + gravity

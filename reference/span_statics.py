@@ -89,8 +89,8 @@ def _closure_jacobian(weights, link_length, ea, h, v) -> np.ndarray:
 
 
 def hang(weights: np.ndarray, link_length: float, ea: float, span: float,
-         guess_tension: float) -> ChainShape:
-    """The chain at rest between supports (0, 0) and (L, 0): solve (H, V) so it closes.
+         guess_tension: float, drop: float = 0.0) -> ChainShape:
+    """The chain at rest between supports (0, 0) and (L, drop): solve (H, V) so it closes.
 
     Parameters
     ----------
@@ -100,6 +100,9 @@ def hang(weights: np.ndarray, link_length: float, ea: float, span: float,
         l_0 [m], EA [N], L [m].
     guess_tension : float
         Start value of H [N] (e.g. the parabola's).
+    drop : float
+        How much lower the right support is than the left one [m] (z down; a span of a line
+        section between a dead end and a suspension string, docs/model.md §16).
 
     Raises
     ------
@@ -111,7 +114,7 @@ def hang(weights: np.ndarray, link_length: float, ea: float, span: float,
 
     def closure(p):
         shape = march(weights, link_length, ea, p[0] * scale, p[1] * scale)
-        return np.array([shape.y[-1] - span, shape.z[-1]]) / span
+        return np.array([shape.y[-1] - span, shape.z[-1] - drop]) / span
 
     def closure_jacobian(p):
         return _closure_jacobian(weights, link_length, ea, p[0] * scale, p[1] * scale) * scale / span

@@ -12,7 +12,10 @@ Conventions, written once here:
   the N-1 free nodes 1..N-1 are the masses;
 * coordinates of both span engines: q = displacement of every free node from its iced static
   position, chain by chain, node by node, (x, y, z) per node: ``q.reshape(n, N-1, 3)``;
-* a station is a node index 1..N-1 where a spacer clamps node ``station`` of every chain.
+* a station is a node index 1..N-1 where a spacer clamps node ``station`` of every chain;
+* a line section (docs/model.md §16, :mod:`reference.section`) is one chain through all S spans:
+  N above is then S times ``span.segments``, nodes 0 and N are the dead ends, and the junction
+  nodes between two spans hang on strings (``string_nodes``, ``string_anchor``).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ import numpy as np
 
 from reference.lumping import LumpedSystem, cable_damping, lump
 from reference.scene import Scene, SceneError
-from reference.span_statics import ChainShape, ChainStaticsError, hang, link_length_for_tension
+from reference import section
+from reference.span_statics import ChainStaticsError, hang, link_length_for_tension
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,13 @@ class SpanSystem:
     dashpot_iced: np.ndarray
     drag_iced: np.ndarray
     dashpot_partial: np.ndarray
+    spans: int
+    span_segments: int
+    shed_span: int
+    string_nodes: tuple[int, ...]
+    string_anchor: np.ndarray
+    string_length: float
+    string_stiffness: float
 
     @property
     def sag_difference(self) -> float:
@@ -206,36 +217,59 @@ def build_span(scene: Scene) -> SpanSystem:
 
 def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
     n, g = scene.n, scene["environment.gravity"]
-    segments, span = scene["span.segments"], scene["span.length"]
+    per_span, span = scene["span.segments"], scene["span.length"]
+    spans = scene["section.spans"]
+    segments = spans * per_span  # links per chain through the whole section (docs/model.md §16)
     ea = scene["conductor.youngs_modulus"] * scene["conductor.area"]
     mu = scene["conductor.mass_per_length"]
     shed = lumped.shed_index
     # The single conductor (docs/model.md §16) has no spacer: mid-span is its reporting station.
-    stations = ((segments // 2,) if n == 1 else
-                tuple(int(round(s * segments)) for s in scene["spacer.positions"]))
+    span_stations = ((per_span // 2,) if n == 1 else
+                     tuple(int(round(s * per_span)) for s in scene["spacer.positions"]))
+    where = section.layout(spans, per_span, scene["shedding.span"] - 1, span_stations)
+    stations = where.stations
 
     # The bare chain under its own weight fixes l_0: horizontal tension H_0 of §2.
     h0 = lumped.bare.tension
-    l0 = link_length_for_tension(mu * g, ea, span, segments, h0)
-    bare_shape = hang(np.full(segments - 1, mu * g * l0), l0, ea, span, h0)
+    l0 = link_length_for_tension(mu * g, ea, span, per_span, h0)
+    bare_shape = hang(np.full(per_span - 1, mu * g * l0), l0, ea, span, h0)
 
-    # Every node carries mu~ l_0, a clamped node also m_spacer/n (with its weight).
+    # Every node carries mu~ l_0, a clamped node also m_spacer/n (with its weight), a junction
+    # the string's mass.
     spacer_share = scene["spacer.density"] * scene["spacer.area"] * lumped.rest_length.sum() / n
     station_mask = np.zeros(segments - 1, dtype=bool)
     station_mask[np.array(stations) - 1] = True
     spacer_mass = np.where(station_mask, spacer_share, 0.0)
     mu_iced = lumped.iced.mass_per_length
     iced_node_mass = mu_iced * l0 + spacer_mass
-    iced_shape = hang(iced_node_mass * g, l0, ea, span, lumped.iced.tension)
+    string_length = scene["section.insulator_length"]
+    string_stiffness = scene["section.insulator_stiffness"]
+    if spans > 1:
+        iced_node_mass[np.array(where.junctions) - 1] += scene["section.insulator_mass"]
+    iced_shape = hang(iced_node_mass[:per_span - 1] * g, l0, ea, span, lumped.iced.tension)
 
     is_bare = np.arange(n) == shed
     mass_iced = np.tile(iced_node_mass, (n, 1))
     mass = np.where(is_bare[:, None], mu * l0 + spacer_mass, mass_iced)
+    if spans > 1:  # only the shedding span sheds; its end junctions lose their half of it
+        half_ice = 0.5 * (mu_iced - mu) * l0
+        mass[shed] = np.where(where.shed_nodes, mass[shed],
+                              mass_iced[shed] - np.where(where.half_shed_nodes, half_ice, 0.0))
 
     static_positions = np.empty((n, segments + 1, 3))
     static_positions[:, :, 0] = lumped.nominal_x[:, None]
-    static_positions[:, :, 1] = iced_shape.y
-    static_positions[:, :, 2] = lumped.nominal_z[:, None] + iced_shape.z
+    if spans == 1:
+        static_positions[:, :, 1] = iced_shape.y
+        static_positions[:, :, 2] = lumped.nominal_z[:, None] + iced_shape.z
+    else:
+        y, z = section.guess_shape(iced_node_mass * g, l0, ea, span, lumped.iced.tension, where,
+                                   string_length, string_stiffness)
+        static_positions[:, :, 1] = y
+        static_positions[:, :, 2] = lumped.nominal_z[:, None] + z
+    anchors = np.zeros((n, spans - 1, 3))
+    anchors[:, :, 0] = lumped.nominal_x[:, None]
+    anchors[:, :, 1] = span * np.arange(1, spans)
+    anchors[:, :, 2] = lumped.nominal_z[:, None]
 
     # Damping constants per chain after shedding (the shedding chain bare: d_1, d_2, mu, H_0),
     # before it (every chain iced), and of a shed node while its chain still holds ice.
@@ -243,24 +277,33 @@ def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
                            + 2.0 * scene["ice.thickness"])
     mu_after = np.where(is_bare, lumped.bare.mass_per_length, lumped.iced.mass_per_length)
     h_iced = np.full(n, iced_shape.horizontal_tension)
-    dashpot, drag = _node_damping(scene, l0, lumped.structural_damping, lumped.aero_damping,
+    dashpot, drag = _node_damping(scene, segments - 1, l0, lumped.structural_damping, lumped.aero_damping,
                                   mu_after, np.where(is_bare, lumped.bare.tension, h_iced))
-    dashpot_iced, drag_iced = _node_damping(scene, l0, np.full(n, d_iced[0]),
+    dashpot_iced, drag_iced = _node_damping(scene, segments - 1, l0, np.full(n, d_iced[0]),
                                             np.full(n, d_iced[1]),
                                             np.full(n, lumped.iced.mass_per_length), h_iced)
-    dashpot_partial, _ = _node_damping(scene, l0, lumped.structural_damping,
+    dashpot_partial, _ = _node_damping(scene, segments - 1, l0, lumped.structural_damping,
                                        lumped.aero_damping, mu_after, h_iced)
     release_time = np.full((n, segments - 1), np.inf)
-    release_time[shed] = _release_times(scene, iced_shape.y[1:-1])
+    shed_y = static_positions[shed, 1:-1, 1] - where.shed_span * span
+    release_time[shed] = _release_times(scene, shed_y)
+    if spans > 1:
+        # [choice] A junction keeps its iced damping constants (half of its ice stays).
+        for after, iced in ((dashpot, dashpot_iced), (drag, drag_iced),
+                            (dashpot_partial, dashpot_iced)):
+            after[shed] = np.where(where.shed_nodes, after[shed], iced[shed])
+        release_time[shed] = np.where(where.shed_nodes | where.half_shed_nodes,
+                                      release_time[shed], np.inf)
     link_stiffness = ea / l0
     zeta_ax = scene["span.axial_damping_ratio"]
-    return SpanSystem(
+    system = SpanSystem(
         scene=scene, n=n, segments=segments, span=span, link_length=l0,
         link_stiffness=link_stiffness,
         link_damping=2.0 * zeta_ax * math.sqrt(link_stiffness * mu * l0),
         nominal_x=lumped.nominal_x, nominal_z=lumped.nominal_z, static_positions=static_positions,
         mass_iced=mass_iced, mass=mass, weight=mass * g, dashpot=dashpot, drag=drag,
-        stations=stations, reporting_station=_nearest_mid_span(stations, segments),
+        stations=stations,
+        reporting_station=_nearest_mid_span(stations, per_span, where.shed_span),
         members=lumped.members, rest_length=lumped.rest_length,
         spacer_stiffness=lumped.spacer_stiffness, spacer_cubic=lumped.spacer_cubic,
         spacer_offset=lumped.spacer_offset, critical_elongation=lumped.critical_elongation,
@@ -269,7 +312,39 @@ def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
         iced_sag=iced_shape.mid_span_sag,
         tension_only=scene["span.link_law"] == "tension-only", release_time=release_time,
         dashpot_iced=dashpot_iced, drag_iced=drag_iced, dashpot_partial=dashpot_partial,
+        spans=spans, span_segments=per_span, shed_span=where.shed_span,
+        string_nodes=where.junctions, string_anchor=anchors, string_length=string_length,
+        string_stiffness=string_stiffness,
     )
+    return system if spans == 1 else _section_statics(system)
+
+
+def _section_statics(system: SpanSystem) -> SpanSystem:
+    """The section at rest, all iced (docs/model.md §16): a sparse Newton solve of the whole
+    section from :func:`reference.section.guess_shape`, then the shedding span's tension and sag."""
+    # span_solve builds on this module: imported here, where the section needs its Newton.
+    from reference.span_solve import static_span
+    iced = replace(system, mass=system.mass_iced, weight=system.mass_iced * system.gravity,
+                   tension_only=False)
+    q, _ = static_span(iced, np.zeros(system.n_dof))
+    positions = system.static_positions.copy()
+    positions[:, 1:-1] += q.reshape(system.n, system.n_free, 3)
+    chain = positions[system.shed_index]
+    first, per_span = system.shed_span * system.span_segments, system.span_segments
+    middle = chain[first + per_span // 2]
+    ends = chain[[first, first + per_span]]
+    link = np.diff(chain[first + per_span // 2 - 1:first + per_span // 2 + 1], axis=0)[0]
+    length = float(np.linalg.norm(link))
+    tension = system.link_stiffness * (length - system.link_length) * link[1] / length
+    return replace(system, static_positions=positions, iced_tension=float(tension),
+                   iced_sag=float(middle[2] - 0.5 * (ends[0, 2] + ends[1, 2])))
+
+
+def _nearest_mid_span(stations: tuple[int, ...], segments: int, shed_span: int = 0) -> int:
+    """Index into ``stations`` of the one nearest the middle of the shedding span (node
+    (shed_span + 1/2) N; the first of a tie)."""
+    distance = [abs(2 * s - (2 * shed_span + 1) * segments) for s in stations]
+    return distance.index(min(distance))
 
 
 def _release_times(scene: Scene, y: np.ndarray) -> np.ndarray:
@@ -281,24 +356,20 @@ def _release_times(scene: Scene, y: np.ndarray) -> np.ndarray:
     return np.round(np.abs(y - start) / scene["shedding.speed"], 9)
 
 
-def _nearest_mid_span(stations: tuple[int, ...], segments: int) -> int:
-    """Index into ``stations`` of the one nearest node N/2 (the first of a tie)."""
-    distance = [abs(2 * s - segments) for s in stations]
-    return distance.index(min(distance))
-
-
-def _node_damping(scene: Scene, l0: float, d1: np.ndarray, d2: np.ndarray,
+def _node_damping(scene: Scene, free: int, l0: float, d1: np.ndarray, d2: np.ndarray,
                   mu_tilde: np.ndarray, tension: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """c_1' [N s/m] and c_2' [kg/m] per node, both readings of docs/model.md §13.
 
     Parameters
     ----------
+    free : int
+        Free nodes per chain.
     d1, d2 : numpy.ndarray, shape (n,)
         d_1 [N s/m] and d_2 [kg/m] of docs/model.md §6 per chain (lumped-equivalent reading).
     mu_tilde, tension : numpy.ndarray, shape (n,)
         mu~ [kg/m] and H [N] per chain (modal reading).
     """
-    free, span = scene["span.segments"] - 1, scene["span.length"]
+    span = scene["span.length"]
     if scene["model.span_damping"] == "lumped-equivalent":
         # d_1, d_2 of §6 spread so that the first mode decays as the lumped mass does.
         c1 = 2.0 * d1 * l0 / span
