@@ -40,7 +40,8 @@ def cubic_fit_error(system: LumpedSystem) -> dict[str, float]:
     Returns
     -------
     dict
-        ``{"iced": error, "bare": error}`` [-]; NaN without ice (Delta f = 0, no range).
+        ``{"iced": error, "bare": error}`` [-]; NaN without ice (Delta f = 0, no range), and
+        "iced" NaN for the single conductor (no cable stays iced).
     """
     delta_f = system.sag_difference
     if not delta_f > 0.0:
@@ -50,6 +51,9 @@ def cubic_fit_error(system: LumpedSystem) -> dict[str, float]:
     iced_index = 1 if shed == 0 else 0
     out = {}
     for name, state, k in (("iced", system.iced, iced_index), ("bare", system.bare, shed)):
+        if k >= system.n:  # the single conductor (docs/model.md §16) keeps no iced cable
+            out[name] = float("nan")
+            continue
         exact = state.point_load(w)[0]
         a1, a2, a3 = system.cable_poly[k]
         fit = w * (a1 + w * (a2 + w * a3))
