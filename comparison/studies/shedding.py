@@ -73,7 +73,8 @@ class SheddingPlan:
         End time of every run [s].
     cross_check : tuple of (str, str, float)
         (support, bundle, speed) points also run on the multibody engine (start mid-span, at
-        ``wave_ice_mm``; speed ``inf`` is instant).
+        ``wave_ice_mm``; speed ``inf`` is instant; a speed not in ``speeds`` is taken as the
+        nearest planned one, so the reference run to compare with is part of the study).
     """
 
     thicknesses_mm: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
@@ -284,13 +285,21 @@ def instant_overstatement(points: Sequence[Point], plan_: SheddingPlan) -> dict:
     return out
 
 
+def _planned_speed(plan_: SheddingPlan, speed: float) -> float:
+    """The plan's speed nearest (in ratio) to a cross-check's, so that the multibody point has
+    its reference twin among the planned runs; instant stays instant."""
+    if math.isinf(speed) or not plan_.speeds:
+        return INSTANT
+    return min(plan_.speeds, key=lambda v: abs(math.log(v / speed)))
+
+
 def run_shedding(plan_: SheddingPlan, store: Store, *, workers: int | None = None,
                  progress: bool | None = None) -> SheddingResult:
     """Run (or read from the store) every point and the cross-checks; fit and judge."""
     coords = points_of(plan_)
     spec = default_spec(plan_)
     scenes = [scene_of(plan_, s, b, ice, v, start) for _, s, b, ice, v, start in coords]
-    checks = [(s, b, v) for s, b, v in plan_.cross_check
+    checks = [(s, b, _planned_speed(plan_, v)) for s, b, v in plan_.cross_check
               if s in plan_.supports and b in plan_.bundles]
     check_scenes = [scene_of(plan_, s, b, plan_.wave_ice_mm, v, 0.5) for s, b, v in checks]
     tasks = plan(scenes, [spec]) + plan(check_scenes, [default_spec(plan_, "multibody")])
