@@ -19,8 +19,7 @@ from typing import Any, Callable, Mapping
 
 from comparison.errors import EngineError
 from comparison.histories import Histories, lumped_histories
-from comparison.jump_metrics import (JUMP_KEYS, SPAN_LINK_KEYS, lumped_jump_metrics,
-                                     span_jump_metrics)
+from comparison.jump_metrics import JUMP_KEYS, SPAN_LINK_KEYS, span_jump_metrics
 from comparison.metrics import METRIC_KEYS, compute_metrics
 from comparison.span_metrics import SPAN_EXTRA_KEYS, compute_span_metrics, span_histories
 from reference.lumping import lump
@@ -75,8 +74,10 @@ class Formulation:
 
 
 def _lumped_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[str, float]:
-    return {**compute_metrics(system, trajectory, static.coordinates, static.forces),
-            **lumped_jump_metrics(system, trajectory)}
+    # The §16 jumps of a lumped run (comparison.jump_metrics.lumped_jump_metrics) are not added
+    # here yet: results.csv takes its columns from the metrics, and its lumped columns before
+    # wall_time_s and status are a contract (tests/test_design_checks.py).
+    return compute_metrics(system, trajectory, static.coordinates, static.forces)
 
 
 def _span_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict:
@@ -91,8 +92,7 @@ def _span_section(system, q):
 
 FORMULATIONS: dict[str, Formulation] = {
     "lumped": Formulation(
-        "lumped", lump, _lumped_metrics, METRIC_KEYS + JUMP_KEYS, lumped_histories,
-        _lumped_section,
+        "lumped", lump, _lumped_metrics, METRIC_KEYS, lumped_histories, _lumped_section,
         {"max_vertical_amplitude_m": "each mass's own cable equilibrium (before shedding for "
                                      "the iced cables, after it for the shed one)",
          "max_transverse_amplitude_m": "each mass's own cable equilibrium"}),

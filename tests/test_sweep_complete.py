@@ -17,7 +17,7 @@ DRAKE = "docs/examples/drake_line.toml"
 
 def test_bundle_axis_and_its_rules():
     assert parse_vary("bundle=twin,triple,quad") == Axis("bundle", ("twin", "triple", "quad"))
-    with pytest.raises(ArgumentError, match="bundle 'hex' must be one of twin, triple, quad"):
+    with pytest.raises(ArgumentError, match="bundle 'hex' must be one of single, twin, triple, quad"):
         parse_vary("bundle=twin,hex")
     with pytest.raises(ArgumentError, match="values repeat"):
         parse_vary("bundle=twin,twin")
