@@ -24,6 +24,7 @@ from comparison.errors import EngineError
 from comparison.frame_metrics import (BARS_KEYS, FRAME_KEYS, bars_metrics, frame_histories,
                                       frame_metrics)
 from comparison.histories import Histories, compact_histories, lumped_histories
+from comparison.jump_metrics import JUMP_KEYS, SPAN_LINK_KEYS, span_jump_metrics
 from comparison.metrics import METRIC_KEYS
 from comparison.span_metrics import (SPAN_EXTRA_KEYS, compute_span_metrics, span_histories,
                                      span_static_member_forces)
@@ -102,7 +103,8 @@ class Formulation:
 
 
 def _span_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict:
-    return compute_span_metrics(system, trajectory, static.coordinates, static.forces)
+    return {**compute_span_metrics(system, trajectory, static.coordinates, static.forces),
+            **span_jump_metrics(system, trajectory)}
 
 
 def _span_section(system, q):
@@ -123,8 +125,8 @@ FORMULATIONS: dict[str, Formulation] = {
         "lumped", lump, bars_metrics, BARS_KEYS, lumped_histories, _lumped_section,
         _LUMPED_MEASURED_FROM),
     "span": Formulation(
-        "span", build_span, _span_metrics, METRIC_KEYS + SPAN_EXTRA_KEYS, span_histories,
-        _span_section,
+        "span", build_span, _span_metrics,
+        METRIC_KEYS + SPAN_EXTRA_KEYS + JUMP_KEYS + SPAN_LINK_KEYS, span_histories, _span_section,
         {"max_vertical_amplitude_m": "the iced statics of the clamped nodes (the shed chain "
                                      "rises from there towards its bare sag)",
          "max_transverse_amplitude_m": "the iced statics of the clamped nodes"},

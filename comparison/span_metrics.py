@@ -67,6 +67,8 @@ def section_rotation(reference_xz: np.ndarray, current_xz: np.ndarray) -> tuple[
     cross = np.sum(ax * by - ay * bx, axis=-1)
     dot = np.sum(ax * bx + ay * by, axis=-1)
     angle = np.arctan2(cross, dot)
+    if a.shape[-2] == 1:  # one conductor has no rotation (docs/model.md §16)
+        angle = np.full_like(angle, np.nan)
     c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
     rx, ry = c * ax - s * ay, s * ax + c * ay
     residual = np.sqrt(np.mean((bx - rx) ** 2 + (by - ry) ** 2, axis=-1))
@@ -106,7 +108,8 @@ def compute_span_metrics(system: SpanSystem, trajectory: Trajectory,
 
     forces = np.abs(trajectory.member_forces)
     n_members = len(system.members)
-    per_station = forces.reshape(len(forces), len(system.stations), n_members).max(axis=(0, 2))
+    per_station = (forces.reshape(len(forces), len(system.stations), n_members).max(axis=(0, 2))
+                   if n_members else np.full(len(system.stations), nan))
     q = trajectory.coordinates.reshape(len(trajectory.times), system.n, system.n_free, 3)
     clamped = q[:, :, report, :]
     station_theta = theta[:, np.array(system.stations) - 1]
@@ -149,7 +152,8 @@ def span_histories(system: SpanSystem, trajectory: Trajectory):
     nodes; every member force with the reporting station's members first (labels
     ``"s<fraction>:<i>-<j>"``); extras ``"rotation_by_station_deg"`` (n_t, S) in
     ``system.stations`` order, ``"max_link_tension_N"`` (n_t, 1) and
-    ``"support_reaction_norm_N"`` (n_t, 2n): |force on the left, right support| per chain.
+    ``"support_reaction_norm_N"`` (n_t, n (2 + S-1)): |force on the left, right support| and on
+    every string's tower point (docs/model.md §16) per chain.
     The full 3n(N-1) state is not kept (the §13 extras along the span are metrics already).
     """
     static_xz = system.free_static_positions[..., [0, 2]]
@@ -170,6 +174,6 @@ def span_histories(system: SpanSystem, trajectory: Trajectory):
     reactions = np.linalg.norm(trajectory.extras["support_reactions_N"], axis=-1)
     extras = {"rotation_by_station_deg": theta,
               "max_link_tension_N": np.asarray(trajectory.extras["max_link_tension_N"])[:, None],
-              "support_reaction_norm_N": reactions.reshape(n_t, 2 * system.n)}
+              "support_reaction_norm_N": reactions.reshape(n_t, -1)}
     return Histories(trajectory.times, theta[:, report], clamped[..., 0], clamped[..., 2],
                      forces.reshape(n_t, -1), labels, extras)

@@ -13,11 +13,12 @@ from typing import Any, Callable
 
 from reference import units
 
-BUNDLES: dict[str, int] = {"twin": 2, "triple": 3, "quad": 4}
+BUNDLES: dict[str, int] = {"single": 1, "twin": 2, "triple": 3, "quad": 4}
 """Bundle name -> number of subconductors n."""
 
-DEFAULT_SHEDDING: dict[str, int] = {"twin": 2, "triple": 3, "quad": 4}
-"""docs/model.md §1 [choice]: a bottom subconductor sheds (1-based index)."""
+DEFAULT_SHEDDING: dict[str, int] = {"single": 1, "twin": 2, "triple": 3, "quad": 4}
+"""docs/model.md §1 [choice]: a bottom subconductor sheds (1-based index); the single
+conductor of docs/model.md §16 sheds itself."""
 
 MAX_ICE_THICKNESS_M = 0.2
 """Upper bound of ``ice.thickness`` [m]: radial glaze beyond 200 mm is outside any design code."""
@@ -48,6 +49,10 @@ arms (§15)."""
 DERIVED_KEYS = ("spacer.frame_mass", "spacer.frame_inertia", "spacer.arm_mass",
                 "spacer.block_angle_deg", "spacer.stop_stiffness")
 SPAN_DAMPINGS = ("lumped-equivalent", "modal")
+LINK_LAWS = ("tension-only", "linear")
+"""docs/model.md §16: a link cannot push (default), or the §13 linear law as a reading."""
+SHEDDING_MODES = ("instant", "propagating")
+"""docs/model.md §16: all ice at t = 0, or a wave along the span (span formulation only)."""
 # Design checks (comparison/design.py): optional, None = not given.
 DESIGN_KEYS = ("spacer.rated_load", "model.rotation_limit_deg")
 """Keys that judge a run, not drive it; None means "not given" (no utilisation / the bundle's
@@ -261,6 +266,31 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("spacer.hinge_damping", 50.0, "N m s/rad", "hinge damping c_theta (frame model; loss "
        "factor 0.3 at 1 Hz with the default stiffness [choice])", "must be >= 0",
        _non_negative, plausible=(0.0, 1e5)),
+    # docs/model.md §16: links that cannot push, shedding that runs along the span.
+    _p("span.link_law", "tension-only", "", "chain links: tension-only (no force, no dashpot "
+       "while shorter than l_0; a cable cannot push) or linear (the §13 law, docs/model.md §16)",
+       f"must be one of {', '.join(LINK_LAWS)}", lambda v: v in LINK_LAWS, str),
+    _p("shedding.mode", "instant", "", "instant (all ice at t = 0) or propagating (node j sheds "
+       "at |y_j - y_s| / v_s; span formulation only, docs/model.md §16)",
+       f"must be one of {', '.join(SHEDDING_MODES)}", lambda v: v in SHEDDING_MODES, str),
+    _p("shedding.start", 0.5, "-", "where a propagating shed starts, as a fraction of the span "
+       "(0.5: from mid-span towards both supports; 0: end to end)", "must be in [0, 1]",
+       lambda v: 0.0 <= v <= 1.0),
+    _p("shedding.speed", 100.0, "m/s", "speed v_s of a propagating shed along the span "
+       "(docs/model.md §16 [choice])", plausible=(0.1, 1e4), slips=("km/h",)),
+    # docs/model.md §16: a line section of equal spans on suspension strings.
+    _p("section.spans", 1, "-", "equal spans in a row, dead-ended at both ends (span formulation)",
+       "must be an integer >= 1", lambda v: v >= 1, int),
+    _p("section.insulator_length", 0.0, "m", "suspension string length between two spans "
+       "(0: fixed supports, the one span of docs/model.md §13; 3 m is typical)", "must be >= 0",
+       _non_negative, plausible=(0.0, 15.0), slips=("mm", "cm")),
+    _p("section.insulator_stiffness", 1e7, "N/m", "axial stiffness of a suspension string "
+       "(tension-only)", plausible=(1e4, 1e10), slips=("kN/m", "kN/mm")),
+    _p("section.insulator_mass", 100.0, "kg", "mass of a suspension string, at its lower end "
+       "(docs/model.md §16 [choice])", "must be >= 0", _non_negative, plausible=(0.0, 2000.0)),
+    _p("shedding.span", None, "", "1-based span of the section where the ice sheds (default: "
+       "the middle one, (section.spans + 1) // 2)", "must be an integer in 1..section.spans",
+       lambda v: True, int),
     # Design checks: they judge a run (utilisation, roll-over), the dynamics do not see them.
     _p("spacer.rated_load", None, "N", "rated axial load of a spacer member; the peak |member "
        "force| over it is the utilisation (default: none given, no utilisation)",

@@ -3,9 +3,13 @@
 State ``y = (q, v)``, q the displacement of every free node from its iced static position,
 ``q.reshape(n, N-1, 3)`` (see :mod:`reference.span_system`).  Forces on the free nodes:
 
-* links: linear elastic with an axial dashpot, ``T = (EA/l_0)(length - l_0) + c_ax dlength/dt``;
+* links: linear elastic with an axial dashpot, ``T = (EA/l_0)(length - l_0) + c_ax dlength/dt``,
+  and by default (docs/model.md §16, ``SpanSystem.tension_only``) no force at all, spring nor
+  dashpot, while a link is shorter than l_0: a cable cannot push;
 * spacer members between the nodes of one station: the docs/model.md §5 law plus its dashpot, on the
   3-D distance of the two nodes (at rest the nodes of a station share y);
+* suspension strings of a line section (docs/model.md §16): a tension-only spring from the tower
+  point to each junction node, no dashpot;
 * gravity: the node weights after shedding, +z (kept: the chain's static balance is the links'
   tension against the iced weights, so the shedding chain starts out of balance);
 * cable damping: the dashpot ``-c_1' v`` on x, y and z, the drag ``-c_2' v|v|`` on x and z.
@@ -66,6 +70,12 @@ class SpanEquations:
         station_rows = np.array(s.stations)[None, :]
         setattr_(self, "member_start", s.members[:, :1] * (segments + 1) + station_rows)
         setattr_(self, "member_end", s.members[:, 1:] * (segments + 1) + station_rows)
+        # Strings (chain-major, then junction): node index, free index, DOF base.
+        junctions = np.array(s.string_nodes, dtype=int)
+        setattr_(self, "string_rows", junctions)
+        setattr_(self, "string_free", junctions - 1)
+        string_dof = (3 * free * np.arange(n)[:, None] + 3 * (junctions[None, :] - 1)).ravel()
+        setattr_(self, "string_pattern", _pattern(np.full(len(string_dof), -1), string_dof))
 
 
 def _block(rows_base: np.ndarray, cols_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -159,11 +169,40 @@ def link_kinematics(eq: SpanEquations, q, v):
     return e, length, rate, dv
 
 
+def link_law(system: SpanSystem, length, rate):
+    """Axial force of links of these lengths [m] and elongation rates [m/s], tension positive [N].
+
+    The §13 law ``(EA/l_0)(length - l_0) + c_ax rate``; with ``system.tension_only`` (docs/model.md
+    §16) zero while the link is shorter than l_0 (its dashpot then acts only while taut, so a
+    taut link closing fast may still carry a small dashpot compression).
+    """
+    tension = system.link_stiffness * (length - system.link_length) + system.link_damping * rate
+    if system.tension_only:
+        tension = np.where(length > system.link_length, tension, 0.0)
+    return tension
+
+
 def link_tensions(eq: SpanEquations, q, v):
     """Axial force of every link, spring plus dashpot, tension positive [N]; (..., n, N)."""
-    s = eq.system
     _, length, rate, _ = link_kinematics(eq, q, v)
-    return s.link_stiffness * (length - s.link_length) + s.link_damping * rate
+    return link_law(eq.system, length, rate)
+
+
+def string_forces(eq: SpanEquations, q):
+    """Unit vectors from tower point to junction, lengths and tensions of the strings.
+
+    Returns
+    -------
+    e : numpy.ndarray, shape (..., n, S-1, 3)
+    length, tension : numpy.ndarray, shape (..., n, S-1)
+        [m], [N]; tension-only: zero while a string is not longer than its length.
+    """
+    s = eq.system
+    d = s.positions(q)[..., eq.string_free, :] - s.string_anchor
+    length = np.sqrt(np.sum(d * d, axis=-1))
+    tension = np.where(length > s.string_length,
+                       s.string_stiffness * (length - s.string_length), 0.0)
+    return d / length[..., None], length, tension
 
 
 def member_kinematics(eq: SpanEquations, q, v):
@@ -204,16 +243,24 @@ def _reactions(e: np.ndarray, tension: np.ndarray) -> np.ndarray:
     return np.stack([left, right], axis=-2)
 
 
+def _with_strings(eq: SpanEquations, q, reactions: np.ndarray) -> np.ndarray:
+    """The dead ends' reactions followed by the pull of every string on its tower point."""
+    if not len(eq.string_rows):
+        return reactions
+    e, _, tension = string_forces(eq, q)
+    return np.concatenate([reactions, tension[..., None] * e], axis=-2)
+
+
 def support_reactions(eq: SpanEquations, q, v):
-    """Force each chain exerts on its supports (left, right), (x, y, z) [N]; (..., n, 2, 3)."""
-    s = eq.system
+    """Force each chain exerts on its supports, (x, y, z) [N]; (..., n, 2 + S-1, 3): the left
+    and right dead ends, then the tower point of every string of a section."""
     e, length, rate, _ = link_kinematics(eq, q, v)
-    return _reactions(e, s.link_stiffness * (length - s.link_length) + s.link_damping * rate)
+    return _with_strings(eq, q, _reactions(e, link_law(eq.system, length, rate)))
 
 
 def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
-                   chunk: int = 2000) -> tuple[np.ndarray, np.ndarray]:
-    """Largest link tension and the support reactions of every sample of a run.
+                   chunk: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Largest and smallest link force and the support reactions of every sample of a run.
 
     Parameters
     ----------
@@ -223,19 +270,20 @@ def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
 
     Returns
     -------
-    max_tension : numpy.ndarray, shape (n_t,)
-        Max over all links of the axial force, spring plus dashpot [N].
-    reactions : numpy.ndarray, shape (n_t, n, 2, 3)
+    max_tension, min_tension : numpy.ndarray, shape (n_t,)
+        Max and min over all links of the axial force, spring plus dashpot [N].
+    reactions : numpy.ndarray, shape (n_t, n, 2 + S-1, 3)
         As :func:`support_reactions` [N].
     """
     s = eq.system
-    peaks, reactions = [], []
+    peaks, lows, reactions = [], [], []
     for lo in range(0, len(q), chunk):
         e, length, rate, _ = link_kinematics(eq, q[lo:lo + chunk], v[lo:lo + chunk])
-        tension = s.link_stiffness * (length - s.link_length) + s.link_damping * rate
+        tension = link_law(s, length, rate)
         peaks.append(tension.max(axis=(-2, -1)))
-        reactions.append(_reactions(e, tension))
-    return np.concatenate(peaks), np.concatenate(reactions)
+        lows.append(tension.min(axis=(-2, -1)))
+        reactions.append(_with_strings(eq, q[lo:lo + chunk], _reactions(e, tension)))
+    return np.concatenate(peaks), np.concatenate(lows), np.concatenate(reactions)
 
 
 def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -254,19 +302,28 @@ def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     e = d / length[..., None]
     tension = (s.link_stiffness * (length - s.link_length)
                + s.link_damping * np.einsum("ijk,ijk->ij", e, dv))
+    if s.tension_only:
+        tension[length <= s.link_length] = 0.0
     pull = tension[..., None] * e  # force of each link on its start node
     forces = pull[:, 1:] - pull[:, :-1]  # free node k: link k+1 starts, link k ends there
-    at = eq.stations
-    flat_pos, flat_vel = pos.reshape(-1, 3), vel.reshape(-1, 3)
-    dm = flat_pos[eq.member_end] - flat_pos[eq.member_start]  # (m, S, 3)
-    dvm = flat_vel[eq.member_end] - flat_vel[eq.member_start]
-    mlength = np.sqrt(np.einsum("ijk,ijk->ij", dm, dm))
-    em = dm / mlength[..., None]
-    fs, _ = spacer_law(s, mlength - eq.rest_length_column)
-    member_pull = (fs + s.spacer_damping * np.einsum("ijk,ijk->ij", em, dvm))[..., None] * em
-    # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
-    forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
-        s.n, len(at), 3)
+    if len(s.members):  # the single conductor (docs/model.md §16) has no spacer
+        at = eq.stations
+        flat_pos, flat_vel = pos.reshape(-1, 3), vel.reshape(-1, 3)
+        dm = flat_pos[eq.member_end] - flat_pos[eq.member_start]  # (m, S, 3)
+        dvm = flat_vel[eq.member_end] - flat_vel[eq.member_start]
+        mlength = np.sqrt(np.einsum("ijk,ijk->ij", dm, dm))
+        em = dm / mlength[..., None]
+        fs, _ = spacer_law(s, mlength - eq.rest_length_column)
+        member_pull = (fs + s.spacer_damping * np.einsum("ijk,ijk->ij", em, dvm))[..., None] * em
+        # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
+        forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
+            s.n, len(at), 3)
+    if len(eq.string_rows):  # a string pulls its junction towards the tower point
+        ds = pos[:, eq.string_rows] - s.string_anchor
+        sl = np.sqrt(np.einsum("ijk,ijk->ij", ds, ds))
+        st = s.string_stiffness * (sl - s.string_length)
+        st[sl <= s.string_length] = 0.0
+        forces[:, eq.string_free] -= (st / sl)[..., None] * ds
     return forces.ravel() + eq.gravity_force - (eq.viscous + eq.aero * np.abs(v)) * v
 
 
@@ -291,15 +348,17 @@ def _element_blocks(stiffness, damping, force, e, length, dv):
 
     For a two-node element with force ``F = F_el(length) + c e.dv`` on the start node along e:
     ``K = F_el' e e^T + c e ((I - e e^T) dv)^T / length + F (I - e e^T)/length``,
-    ``C = c e e^T``.  Arrays over elements; stiffness F_el' and force F per element, c scalar.
+    ``C = c e e^T``.  Arrays over elements; stiffness F_el' and force F per element, c a scalar
+    or one per element (a slack tension-only link has c = 0).
     """
     eet = e[..., :, None] * e[..., None, :]
     proj = np.eye(3) - eet
     proj_dv = np.einsum("...ij,...j->...i", proj, dv)
+    c = np.asarray(damping)[..., None, None]
     k = (stiffness[..., None, None] * eet
-         + damping * e[..., :, None] * proj_dv[..., None, :] / length[..., None, None]
+         + c * e[..., :, None] * proj_dv[..., None, :] / length[..., None, None]
          + force[..., None, None] * proj / length[..., None, None])
-    return k, damping * eet
+    return k, c * eet
 
 
 def _scatter(pattern: _BlockPattern, blocks: np.ndarray) -> np.ndarray:
@@ -314,17 +373,23 @@ def force_jacobians(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
     s = eq.system
     dof = s.n_dof
     e, length, rate, dv = link_kinematics(eq, q, v)
-    tension = s.link_stiffness * (length - s.link_length) + s.link_damping * rate
-    kl, cl = _element_blocks(np.full_like(length, s.link_stiffness), s.link_damping, tension,
-                             e, length, dv)
+    tension = link_law(s, length, rate)
+    # A slack tension-only link has neither spring nor dashpot: its blocks vanish.
+    taut = (length > s.link_length) if s.tension_only else np.ones_like(length, dtype=bool)
+    kl, cl = _element_blocks(np.where(taut, s.link_stiffness, 0.0),
+                             np.where(taut, s.link_damping, 0.0), tension, e, length, dv)
     em, mlength, dl, mrate, mdv = member_kinematics(eq, q, v)
     fs, tangent = spacer_law(s, dl)
     km, cm = _element_blocks(tangent, s.spacer_damping, fs + s.spacer_damping * mrate,
                              em, mlength, mdv)
-    lp, mp = eq.link_pattern, eq.member_pattern
+    es, slength, stension = string_forces(eq, q)
+    ks, _ = _element_blocks(np.where(slength > s.string_length, s.string_stiffness, 0.0), 0.0,
+                            stension, es, slength, np.zeros_like(es))
+    lp, mp, sp = eq.link_pattern, eq.member_pattern, eq.string_pattern
     rows = np.concatenate([lp.rows, mp.rows])
     cols = np.concatenate([lp.cols, mp.cols])
-    kq = sparse.csr_matrix((np.concatenate([_scatter(lp, kl), _scatter(mp, km)]), (rows, cols)),
+    kq = sparse.csr_matrix((np.concatenate([_scatter(lp, kl), _scatter(mp, km), _scatter(sp, ks)]),
+                            (np.concatenate([rows, sp.rows]), np.concatenate([cols, sp.cols]))),
                            shape=(dof, dof))
     # Cable damping is diagonal: dashpot c_1' and the drag's slope 2 c_2' |v|.
     damping = eq.viscous + 2.0 * eq.aero * np.abs(v)
@@ -349,8 +414,8 @@ def jacobian_sparsity(eq: SpanEquations) -> sparse.csc_matrix:
     one state, e.g. the x-y coupling of a link lying in the y-z plane)."""
     dof = eq.system.n_dof
     lp, mp = eq.link_pattern, eq.member_pattern
-    rows = np.concatenate([lp.rows, mp.rows, eq.diagonal])
-    cols = np.concatenate([lp.cols, mp.cols, eq.diagonal])
+    rows = np.concatenate([lp.rows, mp.rows, eq.string_pattern.rows, eq.diagonal])
+    cols = np.concatenate([lp.cols, mp.cols, eq.string_pattern.cols, eq.diagonal])
     block = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(dof, dof))
     block.data[:] = 1.0
     identity = sparse.identity(dof, format="csr")
@@ -368,12 +433,18 @@ def energy(eq: SpanEquations, q, v):
     vel = np.asarray(v).reshape(lead + (s.n, s.n_free, 3))
     kinetic = 0.5 * np.sum(s.mass[..., None] * vel**2, axis=(-3, -2, -1))
     _, length, _, _ = link_kinematics(eq, q, v)
-    links = 0.5 * s.link_stiffness * np.sum((length - s.link_length) ** 2, axis=(-2, -1))
+    stretch = length - s.link_length
+    if s.tension_only:  # a slack link stores nothing
+        stretch = np.maximum(stretch, 0.0)
+    links = 0.5 * s.link_stiffness * np.sum(stretch ** 2, axis=(-2, -1))
     _, _, dl, _, _ = member_kinematics(eq, q, v)
     d0 = s.critical_elongation
     outer = (s.spacer_cubic * d0**4 / 4 + s.spacer_offset * (np.abs(dl) - d0)
              + s.spacer_stiffness * (dl**2 - d0**2) / 2)
     spacer = np.sum(np.where(np.abs(dl) < d0, s.spacer_cubic * dl**4 / 4, outer), axis=(-2, -1))
+    _, slength, _ = string_forces(eq, q)
+    strings = 0.5 * s.string_stiffness * np.sum(
+        np.maximum(slength - s.string_length, 0.0) ** 2, axis=(-2, -1))
     z = s.positions(q)[..., 2]
     gravity = -np.sum(s.weight * z, axis=(-2, -1))
-    return kinetic + links + spacer + gravity
+    return kinetic + links + spacer + strings + gravity

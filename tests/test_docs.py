@@ -45,7 +45,7 @@ def test_every_cited_section_has_a_heading():
 
 def test_model_has_its_sections_in_order():
     numbers = [int(m[1]) for m in re.finditer(r"^## (\d+)\. ", MODEL.read_text(encoding="utf-8"), re.M)]
-    assert numbers == list(range(1, len(numbers) + 1)) and len(numbers) >= 15
+    assert numbers == list(range(1, len(numbers) + 1)) and len(numbers) >= 16
 
 
 def test_every_choice_says_why():
