@@ -209,6 +209,9 @@ def build_frame(scene: Scene) -> FrameSystem:
         If the arms do not fit inside the bundle (the hinge must lie between the centre and the
         clamp), or the scene cannot be lumped.
     """
+    if scene.n < 2:
+        raise SceneError(f"spacer.model = 'frame': needs a bundle of two or more subconductors "
+                         f"(bundle = {scene.bundle!r} has no spacer)")
     lumped = lump(scene)
     n = lumped.n
     a = scene["spacer.arm_length"]

@@ -44,6 +44,13 @@ def test_an_arm_that_does_not_fit_is_a_scene_error():
         frame(**{"spacer.arm_length": 0.4})
 
 
+def test_a_single_conductor_has_no_frame(capsys):
+    from conftest import run_cli
+    code, _, err = run_cli(capsys, "simulate", "--bundle", "single", "--set", "spacer.model=frame")
+    assert code == 2 and "Traceback" not in err
+    assert "spacer.model = 'frame': needs a bundle of two or more subconductors" in err
+
+
 def test_the_iced_statics_sag_by_the_spacer_weight():
     # MODEL.md §15: quad 30 mm, the cables sag 17.95 mm under the frame and arms; the bare one
     # starts at Delta f + that, 0.880 m.  Independently: each cable carries a quarter of the
