@@ -186,6 +186,9 @@ def probe_target(path: Path) -> None:
     if path.is_dir() and not path.is_symlink():
         raise OSError(errno.EISDIR, "is a directory, so the file cannot be written there",
                       str(path))
+    locked = locked_reason(path)
+    if locked:
+        raise OSError(errno.EPERM, locked, str(path))
     try:
         probe_writable(path.parent)
     except OSError as exc:
@@ -193,14 +196,51 @@ def probe_target(path: Path) -> None:
                       str(path)) from None
 
 
+_FS_IOC_GETFLAGS = 0x80086601
+"""Linux ioctl reading an inode's attribute flags (``lsattr``)."""
+_FS_IMMUTABLE_FL, _FS_APPEND_FL = 0x10, 0x20
+
+
+def locked_reason(path: Path) -> str | None:
+    """Why no rename can replace the file at ``path`` (immutable or append-only, ``chattr +i``/
+    ``+a``: not even root's), or None.  A file system without these flags answers None."""
+    import fcntl
+    import struct
+
+    path = Path(path)
+    if path.is_symlink() or not path.is_file():
+        return None
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError:
+        return None
+    try:
+        flags = struct.unpack("l", fcntl.ioctl(fd, _FS_IOC_GETFLAGS, struct.pack("l", 0)))[0]
+    except OSError:                  # no such flags here (tmpfs, overlay, NFS, ...)
+        return None
+    finally:
+        os.close(fd)
+    if flags & _FS_IMMUTABLE_FL:
+        return "is immutable (chattr +i), so it cannot be replaced"
+    if flags & _FS_APPEND_FL:
+        return "is append-only (chattr +a), so it cannot be replaced"
+    return None
+
+
 def probe_outputs(directory: Path, targets: str) -> None:
     """Raise OSError naming the first entry of ``directory`` whose name is an output name
-    (matching ``targets``) but which is a directory: no output could replace it."""
+    (matching ``targets``) but which no output could replace: a directory, or an immutable or
+    append-only file."""
     target = re.compile(targets)
     for entry in sorted(Path(directory).iterdir()):
-        if target.fullmatch(entry.name) and entry.is_dir() and not entry.is_symlink():
+        if not target.fullmatch(entry.name):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
             raise OSError(errno.EISDIR, "is a directory where an output file goes; move it away",
                           str(entry))
+        locked = locked_reason(entry)
+        if locked:
+            raise OSError(errno.EPERM, locked, str(entry))
 
 
 def probe_writable(directory: Path) -> None:
