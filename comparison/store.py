@@ -382,7 +382,8 @@ def _histories_problem(h: Histories, scene: dict) -> str | None:
 
     ``times`` (n_t,) strictly increasing, ``rotation_deg`` (n_t,), ``x`` and ``z`` (n_t, n) for
     the bundle's n subconductors, ``member_forces`` (n_t, m) with one label per member and at
-    least one member, every extra (n_t, ...); every array of numbers.
+    least one member (none for a single conductor), every extra (n_t, ...); every array of
+    numbers.
     """
     from reference.parameters import BUNDLES
 
@@ -402,7 +403,7 @@ def _histories_problem(h: Histories, scene: dict) -> str | None:
     for name, shape in want.items():
         if arrays[name].shape != shape:
             return f"{name} has shape {arrays[name].shape}, not {shape}"
-    if m < 1:
+    if m < 1 and n > 1:             # a single conductor has no spacer, so no member
         return "have no member forces"
     for name, values in arrays.items():
         if name.startswith("extra_") and (values.ndim < 1 or values.shape[0] != n_t):

@@ -23,7 +23,10 @@ SWEEP = ["sweep", "--bundle", "quad", "--vary", "ice.thickness=0.04", "--method"
 
 @pytest.fixture(scope="module")
 def scheduler():
+    # In-process, but on a loopback TCP address: the tool takes only network schemes
+    # (an inproc:// address is refused before any Client exists, tests/test_faults.py).
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp://", host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         yield cluster.scheduler_address
 
