@@ -29,12 +29,12 @@ import exudyn as exu
 
 from reference.common import check_choice, check_positive, runaway_reason
 from reference.frame_system import IMPACT_PHASE_S, FrameSystem
-from reference.result import MethodError, StaticResult, StaticSolveError, Status, Trajectory, solver_stats
+from reference.result import MethodError, StaticResult, StaticSolveError, Trajectory, solver_stats
 
 from multibody.frame_build import FrameModel, build_frame
 from multibody.methods import JOINT_METHODS, USER_FUNCTIONS
 from multibody.settings import quiet
-from multibody.solve import _apply_options, _settings, run_phases
+from multibody.solve import _apply_options, _settings, final_status, run_phases
 from multibody.statics import _static_settings
 
 DEFAULT_STEP = 1e-3
@@ -199,17 +199,8 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     times, coords, vels, forces, extras = _histories(model)
     # The whole end state (bodies included) for the static solve after the run.
     extras["final_ode2"] = np.asarray(model.mbs.systemData.GetODE2Coordinates(), dtype=float)
-    blown = runaway_reason(coords)
-    if blown is None and not np.all(np.isfinite(forces)):
-        blown = "non-finite clamp force"
-    if blown is not None and status is not Status.SOLVER_STOPPED:
-        status, message = Status.DIVERGED, blown
-    if status is None:
-        if len(times) == 0 or times[-1] < t_end * (1.0 - 1e-9):
-            status = Status.SOLVER_STOPPED
-            message = f"stopped at t = {times[-1] if len(times) else 0.0:g} s without an error"
-        else:
-            status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
+    status, message = final_status(status, message, times, coords, forces, t_end,
+                                   "clamp force")
     settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h, "fine_step": h_fine,
                                 "impact_phase_end": fine_end}
     if options:

@@ -235,6 +235,29 @@ def run_phases(model, ss, phases, timeout: float | None, guard: bool, before_pha
     return status, message, stats, wall
 
 
+def final_status(status: Status | None, message: str, times: np.ndarray, coords: np.ndarray,
+                 forces: np.ndarray, t_end: float, forces_name: str = "member force"
+                 ) -> tuple[Status, str]:
+    """How a run ended, from the phase loop's status (None: no stop) and its histories.
+
+    The one end-of-run rule of every Exudyn run (lumped, span, frame): a runaway or non-finite
+    state, or non-finite forces (``forces_name`` in the message), is DIVERGED unless Exudyn
+    itself stopped; a loop that ended early without a reason is SOLVER_STOPPED.
+    """
+    blown = runaway_reason(coords)
+    if blown is None and not np.all(np.isfinite(forces)):
+        blown = f"non-finite {forces_name}"
+    if blown is not None and status is not Status.SOLVER_STOPPED:
+        status, message = Status.DIVERGED, blown
+    if status is None:
+        if len(times) == 0 or times[-1] < t_end * (1.0 - 1e-9):
+            status = Status.SOLVER_STOPPED
+            message = f"stopped at t = {times[-1] if len(times) else 0.0:g} s without an error"
+        else:
+            status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
+    return status, message
+
+
 def _histories(model: Model):
     """Sensor data -> (times, coordinates, velocities, member forces), boundary duplicates removed."""
     mbs, system = model.mbs, model.system
@@ -381,17 +404,7 @@ def solve(system: LumpedSystem | None, method: str = DEFAULT_METHOD,
         # Exudyn takes a whole number of steps: the step it really used is t_end / N.
         stats["effective_step"] = t_end / max(1, int(round(t_end / h)))
 
-    blown = runaway_reason(coords)
-    if blown is None and not np.all(np.isfinite(forces)):
-        blown = "non-finite member force"
-    if blown is not None and status is not Status.SOLVER_STOPPED:
-        status, message = Status.DIVERGED, blown
-    if status is None:
-        if len(times) == 0 or times[-1] < t_end * (1.0 - 1e-9):
-            status = Status.SOLVER_STOPPED
-            message = f"stopped at t = {times[-1] if len(times) else 0.0:g} s without an error"
-        else:
-            status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
+    status, message = final_status(status, message, times, coords, forces, t_end)
     return Trajectory(engine="multibody", method=method, settings=settings, times=times,
                       coordinates=coords, velocities=vels, member_forces=forces, status=status,
                       message=message, stats=stats, wall_time_s=wall)

@@ -39,12 +39,12 @@ from typing import Any, Mapping
 import numpy as np
 import exudyn as exu
 
-from reference.common import check_positive, runaway_reason
-from reference.result import MethodError, Status, Trajectory
+from reference.common import check_positive
+from reference.result import MethodError, Trajectory
 from reference.sampling import IMPACT_WINDOW_S
 
 from multibody.methods import METHODS
-from multibody.solve import positive_setting, run_phases
+from multibody.solve import final_status, positive_setting, run_phases
 from multibody.span_build import SpanModel, build_span, from_exudyn
 from multibody.statics import ode2_residual
 
@@ -264,17 +264,7 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     stats.update(build_s=built - started, integrate_s=integrated - built,
                  histories_s=time.perf_counter() - integrated, samples=int(len(times)))
 
-    blown = runaway_reason(coords)
-    if blown is None and not np.all(np.isfinite(forces)):
-        blown = "non-finite member force"
-    if blown is not None and status is not Status.SOLVER_STOPPED:
-        status, message = Status.DIVERGED, blown
-    if status is None:
-        if len(times) == 0 or times[-1] < t_end * (1.0 - 1e-9):
-            status = Status.SOLVER_STOPPED
-            message = f"stopped at t = {times[-1] if len(times) else 0.0:g} s without an error"
-        else:
-            status, message = Status.SUCCESS, f"reached t_end = {t_end:g} s"
+    status, message = final_status(status, message, times, coords, forces, t_end)
     return Trajectory(engine="multibody", method=method, settings=settings, times=times,
                       coordinates=coords, velocities=vels, member_forces=forces, status=status,
                       message=message, stats=stats, wall_time_s=time.perf_counter() - started,

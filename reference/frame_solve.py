@@ -29,8 +29,7 @@ from reference.frame_ode import (accelerations, clamp_forces, generalized_forces
 from reference.frame_scalar import FrameRhs
 from reference.frame_system import IMPACT_PHASE_S, CableSet, FrameSystem
 from reference.odeint_run import HermiteDense, integrate_lsoda
-from reference.result import (MethodError, StaticResult, StaticSolveError, Status, Trajectory,
-                              solver_stats)
+from reference.result import MethodError, StaticResult, StaticSolveError, Trajectory, solver_stats
 from reference.sampling import sample_times
 from reference.solve import (DEFAULT_ATOL, DEFAULT_RTOL, ODEINT_METHOD, _SCIPY_SOLVERS,
                              check_method, finish_history, step_loop)

@@ -36,7 +36,7 @@ from typing import Any, Mapping
 from reference import conductors, units
 from reference.common import short_repr
 from reference.parameters import (BARE_STATE_KEYS, BUNDLES, BY_KEY, DEFAULT_CONDUCTOR,
-                                  DEFAULT_SHEDDING, DESIGN_KEYS, FIT_RANGE_NAMES, GROUPS, KEYS,
+                                  DEFAULT_SHEDDING, FIT_RANGE_NAMES, GROUPS, KEYS,
                                   OPTIONAL_KEYS, Parameter, PARAMETERS, POSITION_GRID_TOLERANCE,
                                   SceneError)
 # bare_tension and ice_thickness_from_mm are part of the scene's public face (lumping and the CLI

@@ -97,7 +97,7 @@ def format_frame(f: FrameSystem) -> str:
         f"arms: length {arm:g} m, mass {f.arm_mass:.4g} kg, inertia {f.arm_inertia:.4g} kg m^2, "
         f"inclination {f.scene['spacer.arm_inclination_deg']:g} deg; hinge radius r_h "
         f"{np.mean(np.linalg.norm(f.hinge_offset, axis=1)):.4f} m",
-        f"  subconductor masses without a spacer share [kg]: "
+        "  subconductor masses without a spacer share [kg]: "
         + ", ".join(f"{m:.2f}" for m in f.cables.mass),
         f"  hinge: K_theta {f.hinge_stiffness:.4g} N m/rad (clamp stiffness K_theta/a^2 "
         f"{f.hinge_stiffness / arm**2:.4g} N/m), block angle psi_b "
