@@ -28,11 +28,10 @@ from reference.frame_ode import (accelerations, clamp_forces, generalized_forces
                                  reported_coordinates)
 from reference.frame_scalar import FrameRhs
 from reference.frame_system import IMPACT_PHASE_S, CableSet, FrameSystem
-from reference.odeint_run import HermiteDense, integrate_lsoda
 from reference.result import MethodError, StaticResult, StaticSolveError, Trajectory, solver_stats
 from reference.sampling import sample_times
-from reference.solve import (DEFAULT_ATOL, DEFAULT_RTOL, ODEINT_METHOD, _SCIPY_SOLVERS,
-                             check_method, finish_history, step_loop)
+from reference.solve import (DEFAULT_ATOL, DEFAULT_RTOL, check_method, finish_history,
+                             integrate_adaptive)
 
 STATIC_TOLERANCE = 1e-10
 """Accepted max |generalised force| of a static solution, relative to the largest cable
@@ -190,17 +189,9 @@ def solve_frame(system: FrameSystem, method: str = "LSODA", *, rtol: float | Non
                               "adaptive (use rtol/atol)")
         rtol = check_positive("rtol", DEFAULT_RTOL if rtol is None else rtol, error=MethodError)
         atol = check_positive("atol", DEFAULT_ATOL if atol is None else atol, error=MethodError)
-        if method == ODEINT_METHOD:
-            run = integrate_lsoda(f, None, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
-                                  timeout=timeout)
-            times, y, status, message = run.times, run.states, run.status, run.message
-            dense = HermiteDense(times, y, f)
-            stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, jacobians=run.jacobians)
-            wall = run.wall_time_s
-        else:
-            times, y, dense, status, message, stats, wall = step_loop(
-                _SCIPY_SOLVERS[method], method, f, y0, grid, rtol=rtol, atol=atol,
-                max_step=max_step, timeout=timeout, n_dof=k, options={})
+        times, y, dense, status, message, stats, wall = integrate_adaptive(
+            method, f, None, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
+            timeout=timeout, n_dof=k)
         times, y, forces, status, message = finish_history(times, y, dense, k, forces_of,
                                                            status, message)
         settings = {"rtol": rtol, "atol": atol, "t_end": t_end,

@@ -129,19 +129,9 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
     y0 = np.concatenate([system.q0, system.v0])
     grid = sample_times(t_end)
     n2 = system.n_dof
-    if method == ODEINT_METHOD:
-        run = integrate_lsoda(f, jac_fn, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
-                              timeout=timeout)
-        times, y, status, message = run.times, run.states, run.status, run.message
-        dense = HermiteDense(times, y, f)
-        # ODEPACK counts no rejections, LU decompositions or Newton iterations for odeint.
-        stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, jacobians=run.jacobians)
-        wall = run.wall_time_s
-    else:
-        times, y, dense, status, message, stats, wall = step_loop(
-            _SCIPY_SOLVERS[method], method, f, y0, grid, rtol=rtol, atol=atol,
-            max_step=max_step, timeout=timeout, n_dof=n2,
-            options={} if jac_fn is None else {"jac": jac_fn})
+    times, y, dense, status, message, stats, wall = integrate_adaptive(
+        method, f, jac_fn, y0, grid, rtol=rtol, atol=atol, max_step=max_step, timeout=timeout,
+        n_dof=n2)
     times, y, forces, status, message = finish_history(
         times, y, dense, n2, lambda q, v: member_forces(eq, q, v), status, message)
     coords, vels = y[:, :n2], y[:, n2:]
@@ -152,6 +142,29 @@ def solve(system: LumpedSystem, method: str = DEFAULT_METHOD, *, rtol: float | N
         velocities=vels, member_forces=forces, status=status, message=message, stats=stats,
         wall_time_s=wall,
     )
+
+
+def integrate_adaptive(method: str, f, jac_fn, y0: np.ndarray, grid: np.ndarray, *,
+                       rtol: float, atol: float, max_step: float, timeout: float | None,
+                       n_dof: int):
+    """One adaptive run of any formulation: LSODA through ``odeint``, the others stepped by
+    :func:`step_loop`; ``jac_fn`` None means the integrator's own finite differences.
+
+    Returns
+    -------
+    tuple
+        (times [s], states, dense output, status, message, solver statistics, wall time [s]).
+    """
+    if method == ODEINT_METHOD:
+        run = integrate_lsoda(f, jac_fn, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
+                              timeout=timeout)
+        # ODEPACK counts no rejections, LU decompositions or Newton iterations for odeint.
+        stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, jacobians=run.jacobians)
+        return (run.times, run.states, HermiteDense(run.times, run.states, f), run.status,
+                run.message, stats, run.wall_time_s)
+    return step_loop(_SCIPY_SOLVERS[method], method, f, y0, grid, rtol=rtol, atol=atol,
+                     max_step=max_step, timeout=timeout, n_dof=n_dof,
+                     options={} if jac_fn is None else {"jac": jac_fn})
 
 
 def step_loop(solver_class: type, label: str, f, y0: np.ndarray, grid: np.ndarray, *,
