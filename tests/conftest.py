@@ -61,3 +61,21 @@ def cpu_limited(seconds: float):
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_CPU, (int(seconds), int(seconds) + 1))
     return limit
+
+
+@pytest.fixture
+def counted_runs(monkeypatch):
+    """Every run made in this process, by the API or a sweep (its label): the fault tests assert
+    that a refused input ran nothing."""
+    from comparison import api, sweep
+
+    calls = []
+    real = api.run
+
+    def counting(scene, spec, **kwargs):
+        calls.append(spec.label)
+        return real(scene, spec, **kwargs)
+
+    monkeypatch.setattr(api, "run", counting)
+    monkeypatch.setattr(sweep, "run", counting)
+    return calls

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison import sweep as sweep_mod
 from comparison.agreement import Tolerances, compare_histories, compare_metrics
 from comparison.engines import MethodSpec
 from comparison.files import STALE_TMP_AGE_S, digest, remove_abandoned_temporaries
@@ -222,18 +221,6 @@ def test_a_fresh_record_equals_the_stored_one(tmp_path):
 
 
 # ----------------------------------------------------------------------------- check before work
-
-@pytest.fixture
-def counted_runs(monkeypatch):
-    calls = []
-    real = sweep_mod.run
-
-    def counting(scene, spec, **kwargs):
-        calls.append(spec.label)
-        return real(scene, spec, **kwargs)
-
-    monkeypatch.setattr(sweep_mod, "run", counting)
-    return calls
 
 
 SWEEP_ONE = ["sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01",

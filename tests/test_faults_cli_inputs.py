@@ -4,7 +4,6 @@ empty strings for path and address flags, duplicates and contradictions (exit 2 
 
 import pytest
 
-from comparison import sweep as sweep_mod
 from comparison.cli import build_parser
 from comparison.commands import COMMANDS
 from tests.conftest import run_cli
@@ -21,19 +20,6 @@ def test_every_command_prints_its_help(capsys, command):
     assert code == 0, err
     assert "usage: spacer-xcheck " + command in out and "Traceback" not in err
     assert len(COMMANDS) == len(_names())
-
-
-@pytest.fixture
-def counted_runs(monkeypatch):
-    calls = []
-    real = sweep_mod.run
-
-    def counting(scene, spec, **kwargs):
-        calls.append(spec.label)
-        return real(scene, spec, **kwargs)
-
-    monkeypatch.setattr(sweep_mod, "run", counting)
-    return calls
 
 
 def _refused(capsys, *argv):

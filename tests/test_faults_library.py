@@ -8,8 +8,7 @@ to its whole batch before its first run.
 
 import pytest
 
-from comparison import api, compare, simulate
-from comparison import sweep as sweep_mod
+from comparison import compare, simulate
 from comparison.engines import MethodSpec
 from comparison.store import Store
 from comparison.studies.adequacy import run_adequacy
@@ -22,19 +21,6 @@ from reference.scene import preset
 from tests.conftest import run_cli
 
 
-@pytest.fixture
-def counted_runs(monkeypatch):
-    """Every run made in this process, by the API or a sweep (its label)."""
-    calls = []
-    real = api.run
-
-    def counting(scene, spec, **kwargs):
-        calls.append(spec.label)
-        return real(scene, spec, **kwargs)
-
-    monkeypatch.setattr(api, "run", counting)
-    monkeypatch.setattr(sweep_mod, "run", counting)
-    return calls
 
 
 def _cli_error(capsys, *argv) -> str:

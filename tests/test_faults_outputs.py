@@ -12,7 +12,6 @@ import sys
 import numpy as np
 import pytest
 
-from comparison import sweep as sweep_mod
 from comparison.output.animation import SectionFrames, write_animation
 from tests.conftest import run_cli
 
@@ -57,19 +56,6 @@ def test_a_failure_while_drawing_leaves_the_old_animation_whole(tmp_path, monkey
         write_animation(_frames(8), target)
     assert target.read_bytes() == good
     assert sorted(p.name for p in tmp_path.iterdir()) == ["anim.gif"]
-
-
-@pytest.fixture
-def counted_runs(monkeypatch):
-    calls = []
-    real = sweep_mod.run
-
-    def counting(scene, spec, **kwargs):
-        calls.append(spec.label)
-        return real(scene, spec, **kwargs)
-
-    monkeypatch.setattr(sweep_mod, "run", counting)
-    return calls
 
 
 SWEEP = ["sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01", "--method",

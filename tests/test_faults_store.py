@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from comparison import store as store_mod
-from comparison import sweep as sweep_mod
 from comparison.engines import MethodSpec
 from comparison.store import BODY_DIGEST, MAX_RECORD_BYTES, Store, _body_digest
 from comparison.sweep import plan, run_sweep
@@ -147,18 +146,6 @@ def test_a_zip_bomb_of_histories_is_refused_unexpanded(stored, monkeypatch):
 
 
 # ----------------------------------------------------------------------------- record paths
-
-@pytest.fixture
-def counted_runs(monkeypatch):
-    calls = []
-    real = sweep_mod.run
-
-    def counting(scene, spec, **kwargs):
-        calls.append(spec.label)
-        return real(scene, spec, **kwargs)
-
-    monkeypatch.setattr(sweep_mod, "run", counting)
-    return calls
 
 
 def test_a_record_path_that_is_a_directory_is_found_before_the_first_run(tmp_path, counted_runs):
