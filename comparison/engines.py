@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Protocol
@@ -195,12 +196,17 @@ def _reference_lumped() -> Implementation:
     return from_functions(solve.solve, statics.static_equilibrium)
 
 
-def _multibody_lumped() -> Implementation:
+def _multibody(module: str):
+    """``multibody.<module>``, or EngineError when Exudyn is missing or broken."""
     try:
-        from multibody import solve, statics
+        return importlib.import_module(f"multibody.{module}")
     except ImportError as exc:  # exudyn missing or broken
         raise EngineError(f"engine 'multibody' needs exudyn, which cannot be imported ({exc}); "
                           "install it with pip install exudyn") from None
+
+
+def _multibody_lumped() -> Implementation:
+    solve, statics = _multibody("solve"), _multibody("statics")
     return from_functions(solve.solve, statics.static_equilibrium)
 
 
@@ -211,11 +217,7 @@ def _reference_span() -> Implementation:
 
 
 def _multibody_span() -> Implementation:
-    try:
-        from multibody import span_solve
-    except ImportError as exc:  # exudyn missing or broken
-        raise EngineError(f"engine 'multibody' needs exudyn, which cannot be imported ({exc}); "
-                          "install it with pip install exudyn") from None
+    span_solve = _multibody("span_solve")
     return from_functions(span_solve.solve_span, span_solve.static_span,
                           (span_solve.StaticSolveError,))
 
@@ -226,11 +228,7 @@ def _reference_frame() -> Implementation:
 
 
 def _multibody_frame() -> Implementation:
-    try:
-        from multibody import frame_solve
-    except ImportError as exc:  # exudyn missing or broken
-        raise EngineError(f"engine 'multibody' needs exudyn, which cannot be imported ({exc}); "
-                          "install it with pip install exudyn") from None
+    frame_solve = _multibody("frame_solve")
     return from_run_and_static(frame_solve.solve_frame, frame_solve.static_frame)
 
 
