@@ -12,6 +12,7 @@ import argparse
 import os
 import signal
 import sys
+import threading
 import warnings
 
 from comparison import __version__
@@ -62,13 +63,49 @@ def _tolerant_console() -> None:
             stream.reconfigure(errors="backslashreplace")
 
 
+def _first_interrupt(signum, frame):
+    # The first Ctrl-C stops the command (KeyboardInterrupt, its cleanup runs); from then on
+    # SIGINT has its default action, so a second one ends the process whatever the cleanup is
+    # waiting for (a pool's shutdown, the interpreter's exit hooks joining its threads).
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    raise KeyboardInterrupt
+
+
+def _arm_interrupts():
+    """Install :func:`_first_interrupt` for SIGINT; the handler it replaced (None where signals
+    cannot be set: not the main thread, or SIGINT ignored by the caller)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.default_int_handler:
+        return None   # ignored (nohup, a background job) or a caller's own handler: kept
+    signal.signal(signal.SIGINT, _first_interrupt)
+    return previous
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (also used by the console script)."""
+    """Run the CLI; returns the exit code (also used by the console script).
+
+    Without ``argv`` this is the process's own command line: after a Ctrl-C, SIGINT keeps its
+    default action through the interpreter's exit.  With ``argv`` (an in-process caller) the
+    caller's SIGINT handler is back when main returns.
+    """
     warnings.showwarning = _one_line_warning
     _tolerant_console()
+    own_process = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_command_named(argv))
     args = parser.parse_args(argv)
+    previous = _arm_interrupts()
+    try:
+        return _run(args)
+    finally:
+        interrupted = signal.getsignal(signal.SIGINT) is not _first_interrupt
+        if previous is not None and not (interrupted and own_process):
+            signal.signal(signal.SIGINT, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except BAD_INPUT_ERRORS as exc:
@@ -84,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"spacer-xcheck {args.command}: error: {where}{exc.strerror or exc}\n")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        # A second Ctrl-C ends the process at once, whatever is still being cleaned up.
+        # A second Ctrl-C ends the process at once, whatever is still being cleaned up
+        # (already so since the first one, where main armed _first_interrupt).
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         sys.stderr.write("spacer-xcheck: interrupted\n")
         return 130

@@ -452,20 +452,40 @@ def _closed_loopback_port() -> str:
     ("inproc://", "malformed address"), ("inproc://127.0.0.1/1234/1", "malformed address"),
     (_closed_loopback_port(), "connection refused")],
     ids=["garbage", "spaces", "inproc", "inproc-full", "closed-port"])
-def test_an_unusable_scheduler_is_one_line_and_quick(tmp_path, address, reason):
+def test_an_unusable_scheduler_is_one_line_and_quick(tmp_path, capsys, monkeypatch, address,
+                                                     reason):
     """Quick by construction, not by a clock: the address is refused before any Client
     exists (no connect timeout, no destructor waiting 20 s and printing a traceback); counting
-    the Clients constructed checks that without timing anything."""
+    the Clients constructed checks that without timing anything.  In-process: the refusal is
+    the same code in a subprocess, and the one subprocess below checks the process's exit."""
+    distributed = pytest.importorskip("distributed")
+    constructed = []
+    real_init = distributed.Client.__init__
+
+    def counted_init(self, *args, **kwargs):
+        constructed.append(args)
+        real_init(self, *args, **kwargs)
+
+    monkeypatch.setattr(distributed.Client, "__init__", counted_init)
+    code, out, err = run_cli(capsys, "sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01",
+                             "--t-end", "0.3", "--out", str(tmp_path), "--scheduler", address)
+    assert code == 2 and not constructed
+    _one_line(err)
+    assert "--scheduler" in err and reason in err
+    assert "cannot connect within" not in err
+
+
+def test_an_unusable_scheduler_ends_the_process_without_a_destructor_traceback(tmp_path):
+    """The whole process, to its exit: a Client's destructor would print after main returns."""
     proc = subprocess.run([sys.executable, "-c", COUNTED_CLIENTS, "sweep", "--bundle", "twin",
                            "--vary", "ice.thickness=0.01", "--t-end", "0.3", "--out",
-                           str(tmp_path), "--scheduler", address], capture_output=True,
-                          text=True, preexec_fn=cpu_limited(120), cwd=ROOT,
+                           str(tmp_path), "--scheduler", _closed_loopback_port()],
+                          capture_output=True, text=True, preexec_fn=cpu_limited(120), cwd=ROOT,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2
     assert "a dask Client was constructed" not in proc.stderr
     _one_line(proc.stderr)
-    assert "--scheduler" in proc.stderr and reason in proc.stderr
-    assert "cannot connect within" not in proc.stderr
+    assert "--scheduler" in proc.stderr and "connection refused" in proc.stderr
 
 
 def test_a_tiny_multibody_timeout_is_a_timeout_status(capsys):
@@ -489,3 +509,36 @@ def test_a_non_utf8_console_prints_without_a_traceback(env, argv):
     assert proc.returncode == 0, proc.stderr.decode(errors="replace")
     assert b"Traceback" not in proc.stderr
     assert len(proc.stdout) > 100
+
+
+def test_after_the_first_ctrl_c_a_second_one_is_fatal_and_the_caller_gets_its_handler_back(
+        capsys, monkeypatch):
+    """The first SIGINT stops the command; while its cleanup runs (a pool's shutdown, the exit
+    hooks), SIGINT must have its default action, or a second Ctrl-C can hang on a stuck
+    cleanup (seen once in a loaded suite: adequacy waited on its pool after two SIGINTs).
+    In-process (an explicit argv), the caller's own handler is restored when main returns."""
+    import argparse
+    import signal
+
+    from comparison import cli
+
+    during_cleanup = []
+
+    def interrupted_command(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)   # the first Ctrl-C, delivered here
+            time.sleep(5)                           # never reached: the handler raises
+        finally:
+            during_cleanup.append(signal.getsignal(signal.SIGINT))
+
+    def parser(only=None):
+        p = argparse.ArgumentParser(prog="spacer-xcheck")
+        p.set_defaults(func=interrupted_command, command="fake")
+        return p
+
+    monkeypatch.setattr(cli, "build_parser", parser)
+    before = signal.getsignal(signal.SIGINT)
+    code, out, err = run_cli(capsys)
+    assert code == 130 and "interrupted" in err
+    assert during_cleanup == [signal.SIG_DFL]
+    assert signal.getsignal(signal.SIGINT) is before
