@@ -24,6 +24,26 @@ def _largest_real_root(coefficients) -> float:
     return float(roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real.max())
 
 
+def _largest_real_roots(c3: float, c2, c1, c0) -> np.ndarray:
+    """:func:`_largest_real_root` of many cubics ``c3 s^3 + c2 s^2 + c1 s + c0`` at once.
+
+    One batched eigenvalue call on the stacked companion matrices that ``numpy.roots`` builds
+    one at a time (the same LAPACK routine per matrix, so the same roots); a cubic with
+    ``c0 = 0``, whose zero root ``numpy.roots`` splits off, goes through it.
+    """
+    c2, c1, c0 = (np.asarray(c, dtype=float) for c in (c2, c1, c0))
+    if np.any(c0 == 0.0):
+        return np.array([_largest_real_root([c3, a, b, c]) for a, b, c in zip(c2, c1, c0)])
+    companion = np.zeros(c2.shape + (3, 3))
+    companion[..., 0, 0], companion[..., 0, 1], companion[..., 0, 2] = -c2 / c3, -c1 / c3, -c0 / c3
+    companion[..., 1, 0] = companion[..., 2, 1] = 1.0
+    roots = np.linalg.eigvals(companion)
+    real = np.abs(roots.imag) <= 1e-9 * np.abs(roots).max(axis=-1, keepdims=True)
+    if not np.all(real.any(axis=-1)):
+        raise ValueError("a cubic without a real root")
+    return np.where(real, roots.real, -np.inf).max(axis=-1)
+
+
 def bare_tension(q0: float, span: float, sag: float) -> float:
     """Horizontal tension from the sag, H_0 = q_0 L^2 / (8 f_0) [N]."""
     return q0 * span**2 / (8.0 * sag)
@@ -108,20 +128,18 @@ def point_load_and_slope(w, q: float, span: float, tension: float, ea: float):
         P [N] and dP/dw [N/m], same shape as ``w``.
     """
     w_arr = np.atleast_1d(np.asarray(w, dtype=float))
-    s_arr = np.empty_like(w_arr)
     L, H = span, tension
     g = ea * q**2 * L**2 / (12.0 * H**2)
     e = ea / L
     # P(s) = alpha s + beta, with alpha = 4w/L + qL/(2H), beta = -qL/2.
     alpha = 4.0 * w_arr / L + q * L / (2.0 * H)
     beta = -q * L / 2.0
-    for i, a in enumerate(alpha):
-        # 2 s^3 - 2H s^2 + g s^2 - EA/L (q^2L^3/12 + q L^2 P/4 + L P^2/4) = 0
-        c3 = 2.0
-        c2 = -2.0 * H + g - e * (L / 4.0) * a**2
-        c1 = -e * (q * L**2 / 4.0 * a + L / 2.0 * a * beta)
-        c0 = -e * (q**2 * L**3 / 12.0 + q * L**2 / 4.0 * beta + L / 4.0 * beta**2)
-        s_arr[i] = _largest_real_root([c3, c2, c1, c0])
+    # 2 s^3 - 2H s^2 + g s^2 - EA/L (q^2L^3/12 + q L^2 P/4 + L P^2/4) = 0, one cubic per point
+    c3 = 2.0
+    c2 = -2.0 * H + g - e * (L / 4.0) * alpha**2
+    c1 = -e * (q * L**2 / 4.0 * alpha + L / 2.0 * alpha * beta)
+    c0 = -e * (q**2 * L**3 / 12.0 + q * L**2 / 4.0 * beta + L / 4.0 * beta**2)
+    s_arr = _largest_real_roots(c3, c2, c1, np.full_like(alpha, c0))
     load = alpha * s_arr + beta
     ds_dp = ea * (q * L / 4.0 + load / 2.0) / (6.0 * s_arr**2 + 2.0 * (g - 2.0 * H) * s_arr)
     dw_dp = L / (4.0 * s_arr) - L * (2.0 * load + q * L) / (8.0 * s_arr**2) * ds_dp

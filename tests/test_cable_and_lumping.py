@@ -154,3 +154,16 @@ def test_catenary_table_matches_its_root_solve(mm):
     for k, st in ((0, s.iced), (3, s.bare)):
         exact, _ = st.point_load(w)
         assert np.max(np.abs(load[:, k] - exact)) <= 1e-6 * np.max(np.abs(exact))
+
+
+def test_the_batched_cubic_roots_are_numpy_roots_one_cubic_at_a_time():
+    # point_load_and_slope solves its cubics in one batched call: the same roots, bit for
+    # bit, as numpy.roots on each (including a zero constant term, which numpy.roots splits off).
+    rng = np.random.default_rng(7)
+    c2, c1, c0 = rng.normal(size=(3, 200)) * [[1e5], [1e9], [1e14]]
+    c0[:3] = 0.0
+    batched = cable._largest_real_roots(2.0, c2, c1, c0)
+    one_by_one = [cable._largest_real_root([2.0, a, b, c]) for a, b, c in zip(c2, c1, c0)]
+    assert np.array_equal(batched, one_by_one)
+    batched = cable._largest_real_roots(2.0, c2[3:], c1[3:], c0[3:])
+    assert np.array_equal(batched, one_by_one[3:])
