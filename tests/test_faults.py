@@ -537,8 +537,12 @@ def test_after_the_first_ctrl_c_a_second_one_is_fatal_and_the_caller_gets_its_ha
         return p
 
     monkeypatch.setattr(cli, "build_parser", parser)
-    before = signal.getsignal(signal.SIGINT)
-    code, out, err = run_cli(capsys)
+    # Python's own handler, as a command line process has it (a pytest-xdist worker may not).
+    caller = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        code, out, err = run_cli(capsys)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, caller)
     assert code == 130 and "interrupted" in err
     assert during_cleanup == [signal.SIG_DFL]
-    assert signal.getsignal(signal.SIGINT) is before

@@ -27,9 +27,9 @@ from conftest import cpu_limited
 pytestmark = pytest.mark.system  # kills subprocesses: default suite and CI, not the inner loop
 
 SWEEP = ["sweep", "--bundle", "twin", "--vary", "ice.thickness=0.01:0.04:4",
-         "--method", "reference:LSODA", "--method", "multibody:DOPRI5", "--t-end", "1.5",
+         "--method", "reference:LSODA", "--method", "multibody:DOPRI5", "--t-end", "0.5",
          "--workers", "1", "--no-progress"]
-"""8 short runs (4 scenes x 2 engines, ~0.1-0.5 s each)."""
+"""8 short runs (4 scenes x 2 engines, ~0.1 s each)."""
 N_RUNS = 8
 
 # Runs the CLI; with HOLD=json:N (or npz:N) the N-th rename of a store file of that kind

@@ -45,9 +45,7 @@ def write_csv(result: SheddingResult, path: Path) -> None:
 
 def plot(result: SheddingResult, path: Path) -> None:
     """The two panels of :data:`CAPTION`."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from comparison.output.plots.style import plt, save_figure, tight_layout
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
     colours = {"fixed": "tab:blue", "section": "tab:red"}
@@ -82,11 +80,8 @@ def plot(result: SheddingResult, path: Path) -> None:
     right.set_ylabel("jump / instant jump [-]")
     right.legend(loc="best", fontsize=8)
     right.grid(alpha=0.3)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
-    plt.close(fig)
-    write_atomic(path, buffer.getvalue())
+    tight_layout(fig)
+    save_figure(fig, path, tight=False, dpi=110)
 
 
 def blocks(result: SheddingResult, *, level: int = 1) -> list[tuple]:

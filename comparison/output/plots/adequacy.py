@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from comparison.bundles import BUNDLE_ORDER, ROTATION_LIMIT_DEG
-from comparison.output.plots.style import placeholder, plt, save_figure
+from comparison.output.plots.style import placeholder, plt, save_figure, tight_layout
 
 if TYPE_CHECKING:  # annotations only
     from comparison.studies.adequacy import Adequacy
@@ -67,7 +67,7 @@ def plot_metric(result: Adequacy, path: Path, key: str, ylabel: str, title: str,
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9,
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    tight_layout(fig, rect=(0, 0.08, 1, 1))
     save_figure(fig, path)
 
 
@@ -103,7 +103,7 @@ def plot_history_overlay(result: Adequacy, path: Path, scenes: Sequence[tuple[st
             ax.grid(alpha=0.3)
         axes[row, 1].legend(fontsize=7.5, loc="best")
     axes[0, 0].legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
+    tight_layout(fig)
     save_figure(fig, path)
 
 
@@ -146,5 +146,5 @@ def plot_theta_along_span(result: Adequacy, path: Path, scenes: Sequence[tuple[s
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9, bbox_to_anchor=(0.5, 0.0))
     fig.suptitle("Cross-sections along the span (between spacers a section is untied: its angle "
                  "is a best fit)", fontsize=11)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    tight_layout(fig, rect=(0, 0.1, 1, 1))
     save_figure(fig, path)

@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 
 from comparison.bundles import BUNDLE_ORDER, ROTATION_LIMIT_DEG
-from comparison.output.plots.style import BUNDLE_COLORS, placeholder, plt, save_figure
+from comparison.output.plots.style import BUNDLE_COLORS, placeholder, plt, save_figure, tight_layout
 from reference.sampling import IMPACT_WINDOW_S
 
 if TYPE_CHECKING:  # annotations only
@@ -103,7 +103,7 @@ def plot_metric_vs_ice(records: Sequence[RunRecord], path: Path, keys: Sequence[
     handles += _method_legend(labels)
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9,
                bbox_to_anchor=(0.5, 0.0))
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    tight_layout(fig, rect=(0, 0.07, 1, 1))
     save_figure(fig, path)
 
 
@@ -154,7 +154,7 @@ def plot_static_positions(records: Sequence[RunRecord], path: Path, *,
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(title or "Static equilibrium after ice shedding: positions at mid-span, seen "
                           "along the span")
-    fig.tight_layout(rect=(0, 0.05 if len(bundles) > 1 else 0.1, 1, 1))
+    tight_layout(fig, rect=(0, 0.05 if len(bundles) > 1 else 0.1, 1, 1))
     save_figure(fig, path)
 
 
@@ -244,5 +244,5 @@ def plot_histories(records: Sequence[RunRecord], path: Path) -> None:
             axes[row, col].grid(alpha=0.3)
     axes[0, 1].legend(loc="lower right", fontsize=9)
     fig.suptitle(f"{base.bundle} bundle, ice {base.ice_mm:g} mm: time histories of both engines")
-    fig.tight_layout()
+    tight_layout(fig)
     save_figure(fig, path)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from comparison.bundles import BUNDLE_ORDER, ROTATION_LIMIT_DEG
-from comparison.output.plots.style import plt, save_figure
+from comparison.output.plots.style import plt, save_figure, tight_layout
 
 if TYPE_CHECKING:  # annotations only
     from comparison.studies.readings import ReadingsResult
@@ -59,5 +59,5 @@ def plot_readings(result: ReadingsResult, path: str | Path) -> None:
                title_fontsize=9)
     fig.suptitle(f"The paper's sweep under each reading ({result.spec.label})")
     rows = math.ceil(len(labels) / 4)
-    fig.tight_layout(rect=(0, 0.05 + 0.035 * rows, 1, 0.97))
+    tight_layout(fig, rect=(0, 0.05 + 0.035 * rows, 1, 0.97))
     save_figure(fig, path)

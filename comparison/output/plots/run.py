@@ -10,7 +10,7 @@ import numpy as np
 
 from comparison.design import rotation_limit_deg
 from comparison.output.plots.paper import plot_static_positions
-from comparison.output.plots.style import plt, save_figure
+from comparison.output.plots.style import plt, save_figure, tight_layout
 from reference.sampling import IMPACT_WINDOW_S
 
 if TYPE_CHECKING:  # annotations only
@@ -104,7 +104,7 @@ def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str
             axes[row, col].grid(alpha=0.3)
     axes[1, 1].legend(loc="upper right", fontsize=8, ncol=2)
     fig.suptitle(title)
-    fig.tight_layout()
+    tight_layout(fig)
     save_figure(fig, path)
 
 

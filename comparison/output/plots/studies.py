@@ -14,7 +14,7 @@ from matplotlib.transforms import blended_transform_factory
 from typing import TYPE_CHECKING
 
 from comparison.output.plots.labels import LabelRequest, place_labels
-from comparison.output.plots.style import CLASS_COLORS, OKABE_ITO, plt, save_figure
+from comparison.output.plots.style import CLASS_COLORS, OKABE_ITO, plt, save_figure, tight_layout
 
 if TYPE_CHECKING:  # annotations only: figures read the results they are given
     from comparison.studies.stability import StabilityResult
@@ -245,7 +245,7 @@ def plot_work_precision(result: WorkPrecisionResult, path: str | Path) -> None:
     fig.text(0.5, 0.945, _step_note(result, lines), ha="center", fontsize=9, color="0.25")
     fig.text(0.5, 0.005, "Machine: " + machine_note(result), ha="center", fontsize=8,
              color="0.25")
-    fig.tight_layout(rect=(0, 0.14, 1, 0.94))
+    tight_layout(fig, rect=(0, 0.14, 1, 0.94))
     for ax, requests in zip(axes[0], labels):  # after the layout: placing is in display units
         place_labels(ax, requests)
     save_figure(fig, path, tight=False, dpi=DPI)
@@ -330,7 +330,7 @@ def plot_convergence(result: WorkPrecisionResult, path: str | Path) -> None:
     axes[0][0].set_ylabel("relative error [-]")
     axes[0][0].legend(fontsize=8, loc="upper left")
     fig.suptitle("Convergence of the adaptive methods: " + _title(result), fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    tight_layout(fig, rect=(0, 0, 1, 0.94))
     for ax, requests in zip(axes[0], labels):  # after the layout and the legend
         place_labels(ax, requests)
     save_figure(fig, path, tight=False, dpi=DPI)
@@ -403,5 +403,5 @@ def plot_stability(result: StabilityResult, path: str | Path) -> None:
     fig.suptitle(f"Fixed-step stability map, {result.bundle} bundle, t_end = {result.t_end:g} s, "
                  f"accurate = within {result.tol * 100:g} % of the converged reference; cells: "
                  "coarse grid, markers: located limits", fontsize=11)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.96))
+    tight_layout(fig, rect=(0, 0.07, 1, 0.96))
     save_figure(fig, path, tight=False, dpi=DPI)

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
 from comparison.files import write_atomic  # noqa: E402
 
 __all__ = ["BUNDLE_COLORS", "CLASS_COLORS", "DPI", "FIGURES_ENV", "OKABE_ITO", "figures_rendered",
-           "placeholder", "plt", "save_figure", "unrendered_png"]
+           "placeholder", "plt", "save_figure", "tight_layout", "unrendered_png"]
 
 DPI = 130
 BUNDLE_COLORS = {"twin": "tab:blue", "triple": "tab:orange", "quad": "tab:green"}
@@ -57,6 +57,13 @@ def unrendered_png() -> bytes:
     header = struct.pack(">IIBBBBB", 1, 1, 8, 0, 0, 0, 0)   # 1 x 1, 8-bit greyscale
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
             + chunk(b"IDAT", zlib.compress(b"\x00\xff")) + chunk(b"IEND", b""))
+
+
+def tight_layout(fig, **kwargs) -> None:
+    """``fig.tight_layout(**kwargs)``, skipped when figures are off: the layout measures every
+    text with the renderer (most of an unrendered figure's cost) and only moves pixels."""
+    if figures_rendered():
+        fig.tight_layout(**kwargs)
 
 
 def save_figure(fig, path: Path, *, tight: bool = True, dpi: int = DPI) -> None:

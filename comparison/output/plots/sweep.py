@@ -13,7 +13,7 @@ from comparison.design import rotation_limit_deg
 from comparison.metrics import JUMP_KEY, METRIC_KEYS, OVERSHOOT, bare_overshoot_m
 from comparison.output.document import format_value
 from comparison.output.study_files import DISPLAY_UNITS, where_text
-from comparison.output.plots.style import BUNDLE_COLORS, plt, save_figure
+from comparison.output.plots.style import BUNDLE_COLORS, plt, save_figure, tight_layout
 from reference.conductors import line_label
 from reference.scene import PARAMETERS
 
@@ -122,7 +122,7 @@ def plot_study_metrics(study: StudyResult, path: str | Path) -> None:
         title += f" ({len(groups)} combinations of {names}; colours cycle)"
     fig.suptitle(title)
     n_legend_rows = math.ceil(len(handles) / 4)
-    fig.tight_layout(rect=(0, 0.03 + 0.025 * n_legend_rows, 1, 0.97))
+    tight_layout(fig, rect=(0, 0.03 + 0.025 * n_legend_rows, 1, 0.97))
     save_figure(fig, path, dpi=DPI)
 
 
