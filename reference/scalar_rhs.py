@@ -110,10 +110,12 @@ class ScalarRhs:
                         * self.inv_mass[r] for r in range(2 * n)]
         return np.array(velocity + acceleration)
 
-    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
-        """d(dy/dt)/dy, shape (4n, 4n): [[0, I], [M^-1 dF/dq, M^-1 dF/dv]] [1/s^2, 1/s].
+    def force_jacobians(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """dF/dq and dF/dv of the nodal forces at state y, shape (2n, 2n) each [N/m, N s/m].
 
-        Term for term :func:`reference.ode.force_jacobians` and :func:`reference.ode.jacobian`.
+        Term for term :func:`reference.ode.force_jacobians`, on plain floats (the static
+        solve's Newton matrix and the lower blocks of :meth:`jacobian`); the cable slope is the
+        law the forces use (the cubic fit or the tabulated one).
         """
         n = self.n
         n2 = 2 * n
@@ -143,9 +145,18 @@ class ScalarRhs:
         velocity = state[n2:]
         for r in range(n2):
             kv[r][r] -= self.viscous[r] + 2.0 * self.aero[r] * abs(velocity[r])
+        return np.array(kq), np.array(kv)
+
+    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
+        """d(dy/dt)/dy, shape (4n, 4n): [[0, I], [M^-1 dF/dq, M^-1 dF/dv]] [1/s^2, 1/s].
+
+        Term for term :func:`reference.ode.force_jacobians` and :func:`reference.ode.jacobian`.
+        """
+        n2 = 2 * self.n
+        kq, kv = self.force_jacobians(y)
         jac = np.zeros((2 * n2, 2 * n2))
         jac[:n2, n2:] = np.eye(n2)
         inv_m = np.array(self.inv_mass)[:, None]
-        jac[n2:, :n2] = inv_m * np.array(kq)
-        jac[n2:, n2:] = inv_m * np.array(kv)
+        jac[n2:, :n2] = inv_m * kq
+        jac[n2:, n2:] = inv_m * kv
         return jac

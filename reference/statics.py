@@ -6,7 +6,7 @@ import numpy as np
 from scipy.optimize import root
 
 from reference.lumping import LumpedSystem
-from reference.ode import Equations, force_jacobians, member_forces, nodal_forces
+from reference.ode import Equations, member_forces, nodal_forces
 from reference.result import StaticSolveError
 
 
@@ -41,7 +41,9 @@ def static_equilibrium(system: LumpedSystem, q_start: np.ndarray, *,
         return nodal_forces(eq, q, zero)
 
     def stiffness(q):
-        return force_jacobians(eq, q, zero)[0]
+        # The plain-float Jacobian (reference.scalar_rhs): the array form's 4x cost is most of
+        # a static solve that starts from a state still swinging (hundreds of LM iterations).
+        return eq.one_state.force_jacobians(np.concatenate([q, zero]))[0]
 
     # Levenberg-Marquardt: Powell's hybrid method stalls from states still swinging (t_end of
     # a few seconds), LM reached the same equilibrium from every start tried.
