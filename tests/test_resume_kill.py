@@ -1,7 +1,8 @@
 """No data lost: a sweep SIGKILLed at any moment and started again ends as if never killed.
 
-The sweep runs in a subprocess (``spacer-xcheck sweep``, in-process runs so that the kill points
-are reproducible).  Two kills land inside a write: the subprocess's ``os.replace`` blocks before
+The sweeps that are killed run in a subprocess (``spacer-xcheck sweep``, in-process runs so that
+the kill points are reproducible); the uninterrupted sweep and the final resume run in the test's
+own process, with the same code.  Two kills land inside a write: the subprocess's ``os.replace`` blocks before
 the n-th rename of a record file, so the temporary file is complete on disk and unrenamed when
 the SIGKILL comes; one more kill lands wherever the sweep happens to be.  The resumed store and
 outputs are compared byte for byte with those of an uninterrupted sweep, timings aside.
@@ -22,7 +23,7 @@ import pytest
 
 from comparison.files import STALE_TMP_AGE_S
 from comparison.store import BODY_DIGEST, TIMING_STATS, Store
-from conftest import cpu_limited
+from conftest import cpu_limited, run_cli
 
 pytestmark = pytest.mark.system  # kills subprocesses: default suite and CI, not the inner loop
 
@@ -108,11 +109,11 @@ def _csv_without(path: Path, column: str) -> str:
     return buf.getvalue()
 
 
-def test_killed_and_resumed_sweep_equals_an_uninterrupted_one(tmp_path):
+def test_killed_and_resumed_sweep_equals_an_uninterrupted_one(tmp_path, capsys):
+    # The uninterrupted sweep and the final resume need no process to kill: in-process.
     clean, killed = tmp_path / "clean", tmp_path / "killed"
-    proc = _start(clean)
-    stdout, stderr = proc.communicate()
-    assert proc.returncode == 0, stdout + stderr
+    code, stdout, stderr = run_cli(capsys, *SWEEP, "--out", str(clean))
+    assert code == 0, stdout + stderr
     store = killed / "store"
 
     # Kill 1: the 3rd record's npz is in place, its JSON written to a temporary file, unrenamed.
@@ -138,9 +139,8 @@ def test_killed_and_resumed_sweep_equals_an_uninterrupted_one(tmp_path):
 
     # Resume to the end: only the missing runs are computed, the strays are gone.
     n_before = sum(Store(store).get(k) is not None for k in Store(store).keys())
-    proc = _start(killed)
-    stdout, stderr = proc.communicate()
-    assert proc.returncode == 0, stdout + stderr
+    code, stdout, stderr = run_cli(capsys, *SWEEP, "--out", str(killed))
+    assert code == 0, stdout + stderr
     assert f"({N_RUNS - n_before} computed, {n_before} from the store)" in stdout
     assert _tmp(store) == []
 
