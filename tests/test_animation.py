@@ -97,7 +97,7 @@ def test_simulate_animate_and_solution_file(tmp_path, capsys):
 
     solution = tmp_path / "sol.txt"
     code = main(["simulate", "--bundle", "twin", "--ice-mm", "30", "--engine", "multibody",
-                 "--t-end", "0.3", "--out", str(tmp_path), "--animate",
+                 "--t-end", "0.15", "--out", str(tmp_path), "--animate",
                  "--solution-file", str(solution), "--json"])
     assert code == 0
     record = json.loads(capsys.readouterr().out)
@@ -105,14 +105,16 @@ def test_simulate_animate_and_solution_file(tmp_path, capsys):
     gifs = list(tmp_path.glob("twin_30mm_multibody_section.*"))
     assert len(gifs) == 1
     with Image.open(gifs[0]) as gif:
-        assert gif.n_frames >= 31                     # 0..0.3 s every 10 ms, + the peak
+        assert gif.n_frames >= 16                     # 0..0.15 s every 10 ms, + the peak
     loaded = eu.LoadSolutionFile(str(solution), verbose=False)
     # twin: 2 nodes x 2 coordinates, written with their velocities.
     assert loaded["columnsExported"][:2] == [4, 4]
     times = loaded["data"][:, 0]
-    assert times[0] == 0.0 and abs(times[-1] - 0.3) < 1e-9
-    assert np.all(np.diff(times) > 0)                 # one file across both solver phases
-    assert loaded["nRows"] >= 30                      # a row per 0.01 s at least
+    assert times[0] == 0.0 and abs(times[-1] - 0.15) < 1e-9
+    # One file across both solver phases (the fine one ends at 0.1 s), a row per 0.01 s at
+    # least, none written twice at the boundary.
+    assert np.all(np.diff(times) > 0) and np.any(times > 0.11)
+    assert loaded["nRows"] >= 15
     # The first row is the release state: the bare conductor (2) at +Delta f below its
     # equilibrium, i.e. Exudyn y = -Delta f.
     system = lump(preset("twin").with_({"ice.thickness": 0.03}))

@@ -12,7 +12,7 @@ from reference.scene import from_toml, preset
 from conftest import run_cli
 
 DRAKE = "docs/examples/drake_line.toml"
-QUAD = ["--bundle", "quad", "--ice-mm", "30", "--t-end", "2", "--set", "spacer.rated_load=5kN"]
+QUAD = ["--bundle", "quad", "--ice-mm", "30", "--t-end", "0.5", "--set", "spacer.rated_load=5kN"]
 
 
 def test_check_formulation_prints_both_and_judges_on_the_span(capsys):

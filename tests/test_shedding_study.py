@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from comparison.studies.shedding import INSTANT, Point, SheddingPlan, fit_line, judge
+
+from conftest import run_cli
 
 
 def _point(part, support, bundle, speed, start, **metrics):
@@ -66,18 +66,17 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, flags, message):
     assert message in err and len(err.strip().splitlines()) == 1
 
 
-def test_the_command_writes_its_files_and_resumes(tmp_path):
-    flags = [sys.executable, "-m", "comparison", "shedding", "--out", str(tmp_path),
-             "--bundles", "single", "--thicknesses", "10,30", "--speeds", "50", "--starts",
-             "0.5", "--supports", "fixed", "--segments", "4", "--t-end", "1", "--workers", "1",
-             "--no-progress"]
-    first = subprocess.run(flags, capture_output=True, text=True)
-    assert first.returncode == 0, first.stderr
+def test_the_command_writes_its_files_and_resumes(tmp_path, capsys):
+    flags = ["shedding", "--out", str(tmp_path), "--bundles", "single", "--thicknesses", "10,30",
+             "--speeds", "50", "--starts", "0.5", "--supports", "fixed", "--segments", "4",
+             "--t-end", "1", "--workers", "1", "--no-progress"]
+    code, out, err = run_cli(capsys, *flags)
+    assert code == 0, err
     for name in ("shedding.csv", "shedding.png", "shedding.md", "shedding.html"):
         assert (tmp_path / name).stat().st_size > 0
-    assert "cross-check fixed single 50 m/s" in first.stdout
-    again = subprocess.run(flags, capture_output=True, text=True)
-    assert "(0 computed" in again.stdout
+    assert "cross-check fixed single 50 m/s" in out
+    code, again, _ = run_cli(capsys, *flags)
+    assert code == 0 and "(0 computed" in again
     rows = (tmp_path / "shedding.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 + 2  # header, the Δf part, instant + 50 m/s
     assert math.isfinite(float(rows[1].split(",")[8]))

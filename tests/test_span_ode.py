@@ -126,8 +126,9 @@ def test_mirror_symmetry_of_quad_shedding_from_2_and_4():
     """Shedding from bottom-left (2) and bottom-right (4) are mirror images about x = l_s/2."""
     left = _small(**{"ice.shedding_subconductor": 2})
     right = _small(**{"ice.shedding_subconductor": 4})
-    a = solve_span(left, "Radau", rtol=1e-8, atol=1e-10, t_end=2.0)
-    b = solve_span(right, "Radau", rtol=1e-8, atol=1e-10, t_end=2.0)
+    # 0.5 s: past the impact peak (at 17 ms here) and the first swing of every subconductor.
+    a = solve_span(left, "Radau", rtol=1e-8, atol=1e-10, t_end=0.5)
+    b = solve_span(right, "Radau", rtol=1e-8, atol=1e-10, t_end=0.5)
     mirror = [2, 3, 0, 1]  # subconductor i of one is mirror[i] of the other
     qa = a.coordinates[-1].reshape(4, 5, 3)
     qb = b.coordinates[-1].reshape(4, 5, 3)[mirror]
