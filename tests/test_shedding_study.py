@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from types import SimpleNamespace
 
@@ -80,3 +81,29 @@ def test_the_command_writes_its_files_and_resumes(tmp_path, capsys):
     rows = (tmp_path / "shedding.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 + 2  # header, the Δf part, instant + 50 m/s
     assert math.isfinite(float(rows[1].split(",")[8]))
+
+
+def test_reproduce_in_the_same_out_quotes_the_study(tmp_path, capsys):
+    reproduce = ["reproduce", "--out", str(tmp_path), "--workers", "1", "--method",
+                 "reference:LSODA", "--bundles", "twin", "--thicknesses", "20", "--t-end", "0.3",
+                 "--no-progress"]
+    assert run_cli(capsys, *reproduce)[0] == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "Not yet produced: run spacer-xcheck shedding --out into this directory" in report
+
+    code, out, err = run_cli(capsys, "shedding", "--out", str(tmp_path), "--bundles", "single",
+                             "--thicknesses", "10,30", "--speeds", "50", "--starts", "0.5",
+                             "--supports", "fixed", "--segments", "4", "--t-end", "1",
+                             "--workers", "1", "--no-progress")
+    assert code == 0, err
+    summary = json.loads((tmp_path / "shedding_summary.json").read_text())
+    assert run_cli(capsys, *reproduce)[0] == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "## Jump height, the wave and the supports (docs/model.md §16)" in report
+    assert "Not yet produced: run spacer-xcheck shedding" not in report
+    # The study's own verdict rows, as shedding.md has them, and its figure.
+    shedding_md = (tmp_path / "shedding.md").read_text()
+    for trend, support, verdict, numbers in summary["verdicts"]:
+        row = f"| {trend} | {support} | {verdict} | {numbers} |"
+        assert row in report and row in shedding_md
+    assert "(shedding.png)" in report

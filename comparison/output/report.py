@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
 from comparison.output.adequacy_report import reproduction_section
+from comparison.output.shedding_report import reproduction_section as shedding_section
 from comparison.output.assumptions import assumptions_blocks
 from comparison.output.document import write_document
 from comparison.output.plots import paper as plots
@@ -172,7 +173,8 @@ def write_report(records: Sequence[RunRecord], scene_agreements: Sequence[SceneA
     blocks = _blocks(records, scene_agreements, claim_list, figures, optional, tolerances, info,
                      readings)
     at = blocks.index(("h", 2, "Metrics of every run"))
-    blocks[at:at] = reproduction_section(out_dir)  # the adequacy study, if it ran here
+    # The adequacy and shedding studies, if they ran here (else how to produce them).
+    blocks[at:at] = reproduction_section(out_dir) + shedding_section(out_dir)
     write_document(out_dir, "report", blocks, "Spacer reproduction report")
     return claim_list
 

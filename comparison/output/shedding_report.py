@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,6 +17,8 @@ if TYPE_CHECKING:  # annotations only
     from comparison.studies.shedding import SheddingResult
 
 FIGURE = "shedding.png"
+SUMMARY_FILE = "shedding_summary.json"
+"""The fits and verdicts, read by the reproduction report (:func:`reproduction_section`)."""
 CAPTION = ("Left: jump at mid-span against the sag difference, single conductor, instant, per "
            "support, with the least-squares lines. Right: jump of a propagating shed over the "
            "instant one against the speed, per bundle and support (solid: from mid-span, "
@@ -132,11 +135,45 @@ def blocks(result: SheddingResult, *, level: int = 1) -> list[tuple]:
     return out
 
 
+def _summary(result: SheddingResult) -> dict:
+    """What the reproduction report quotes: the fits, the verdicts and the run counts."""
+    return {"runs": len(result.points), "failed": len(result.failed),
+            "segments": result.plan.segments, "t_end_s": result.plan.t_end,
+            "fits": [[f.support, f"{f.slope:.4f}", f"{f.r2:.5f}", f"{f.max_residual_m:.4f}"]
+                     for f in result.fits],
+            "verdicts": [[v.trend, v.support, v.verdict, v.numbers] for v in result.verdicts]}
+
+
+def reproduction_section(out_dir: Path) -> list:
+    """Blocks for the reproduction report: the shedding study's fits and verdicts if it ran in
+    ``out_dir``, else a line saying how to produce them."""
+    head = [("h", 2, "Jump height, the wave and the supports (docs/model.md §16)")]
+    try:
+        summary = json.loads((Path(out_dir) / SUMMARY_FILE).read_text(encoding="utf-8"))
+        fits, verdicts = summary["fits"], summary["verdicts"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return head + [("p", "Not yet produced: run spacer-xcheck shedding --out into this "
+                             "directory (expected as shedding.md).")]
+    out = head + [
+        ("p", f"From spacer-xcheck shedding ({summary['runs']} span runs, N = "
+              f"{summary['segments']}, t_end = {summary['t_end_s']:g} s; full tables in "
+              "shedding.md):"),
+        ("table", ["support", "jump/Δf slope [-]", "R²", "largest residual [m]"], fits),
+        ("table", ["trend", "support", "verdict", "deciding numbers"], verdicts)]
+    if summary.get("failed"):
+        out.append(("p", f"{summary['failed']} runs did not succeed (listed in shedding.md)."))
+    if (Path(out_dir) / FIGURE).is_file():
+        out.append(("img", FIGURE, CAPTION))
+    return out
+
+
 def write_shedding(result: SheddingResult, out_dir: Path) -> list[Path]:
-    """shedding.csv, shedding.png, shedding.md and shedding.html."""
+    """shedding.csv, shedding.png, shedding.md, shedding.html and :data:`SUMMARY_FILE`."""
     out_dir = Path(out_dir)
     write_csv(result, out_dir / "shedding.csv")
     plot(result, out_dir / FIGURE)
     documents = write_document(out_dir, "shedding", blocks(result),
                                "Jump height, the wave and the supports")
-    return [out_dir / "shedding.csv", out_dir / FIGURE, *documents]
+    write_atomic(out_dir / SUMMARY_FILE,
+                 (json.dumps(_summary(result), indent=1) + "\n").encode("utf-8"))
+    return [out_dir / "shedding.csv", out_dir / FIGURE, *documents, out_dir / SUMMARY_FILE]
