@@ -5,6 +5,7 @@ unless a test asks for them (:func:`rendered_figures`)."""
 import functools
 import os
 import resource
+import signal
 
 import pytest
 from hypothesis import settings
@@ -52,14 +53,18 @@ def run_cli(capsys, *argv):
     return code, out, err
 
 
-def cpu_limited(seconds: float):
+def cpu_limited(seconds: float, *, default_sigint: bool = False):
     """``preexec_fn`` for a subprocess: the kernel stops it after ``seconds`` of CPU time.
 
     The tests' guard against a child that spins forever: it counts the CPU the child burns, so
-    a loaded machine, which stretches wall time at will, cannot trip it.
+    a loaded machine, which stretches wall time at will, cannot trip it.  ``default_sigint``
+    gives the child SIGINT's default action, as a shell does: a pytest-xdist worker ignores
+    SIGINT and its children inherit that, so a test that sends SIGINT would test nothing.
     """
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_CPU, (int(seconds), int(seconds) + 1))
+        if default_sigint:
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
     return limit
 
 

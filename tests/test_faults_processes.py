@@ -104,6 +104,14 @@ def _survivors(workers: list[int]) -> list[int]:
     return out
 
 
+def _ignores_sigint(pid: int) -> bool:
+    """Whether the process ignores SIGINT (the SigIgn mask of /proc/PID/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigIgn:"):
+            return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+    return False
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT],
                          ids=["SIGKILL", "SIGTERM", "SIGINT"])
@@ -111,9 +119,10 @@ def test_no_worker_outlives_its_parent(tmp_path, sig):
     proc = subprocess.Popen([sys.executable, "-m", "comparison", *SWEEP, "--out", str(tmp_path)],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            preexec_fn=cpu_limited(120))
+                            preexec_fn=cpu_limited(120, default_sigint=True))
     workers: list[int] = []
     try:
+        assert not _ignores_sigint(proc.pid)
         _wait_until(lambda: len(_children(proc.pid)) >= 2, while_alive=proc,
                     what="its pool started")
         workers = _children(proc.pid)
@@ -155,9 +164,11 @@ def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
                              "--out", str(tmp_path)],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=cpu_limited(300, default_sigint=True))
     workers: list[int] = []
     try:
+        assert not _ignores_sigint(proc.pid)   # else the SIGINTs below would test nothing
         while len(workers) < 2:   # the event: both workers exist
             assert proc.poll() is None, proc.stderr.read()
             workers = _children(proc.pid)
