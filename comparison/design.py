@@ -93,19 +93,24 @@ def design_checks(scene: Mapping[str, Any], metrics: Mapping[str, float]) -> dic
 
 def describe_checks(checks: Mapping[str, Any]) -> list[str]:
     """Three lines of text, each naming the formulation judged: the transient roll-over (max
-    rotation), the permanent one (static rotation), the spacer against its rated load."""
+    rotation), the permanent one (static rotation), the spacer against its rated load (one
+    roll-over line, "not applicable", for the single conductor)."""
     form = checks.get("check_formulation") or "lumped"
     limit = f"{checks['rotation_limit_deg']:g} deg limit"
     rolls = {"yes": "ROLLS OVER (transient: it may swing back)", "no": "does not roll over",
              "": "rotation not available"}
     stays = {"yes": "STAYS OVER (permanent)", "no": "does not stay over",
              "": "static rotation not available"}
-    lines = [f"roll-over, transient ({form}): max rotation is "
-             f"{100 * checks['rotation_utilisation']:.0f} % of the {limit}: "
-             f"{rolls[checks['rolls_over']]}",
-             f"roll-over, permanent ({form}): static rotation is "
-             f"{100 * checks['static_rotation_utilisation']:.0f} % of the {limit}: "
-             f"{stays[checks['stays_over']]}"]
+    if math.isnan(checks["rotation_limit_deg"]):   # the single conductor (docs/model.md §16)
+        lines = [f"roll-over ({form}): not applicable (a single conductor has no bundle to "
+                 f"roll over)"]
+    else:
+        lines = [f"roll-over, transient ({form}): max rotation is "
+                 f"{100 * checks['rotation_utilisation']:.0f} % of the {limit}: "
+                 f"{rolls[checks['rolls_over']]}",
+                 f"roll-over, permanent ({form}): static rotation is "
+                 f"{100 * checks['static_rotation_utilisation']:.0f} % of the {limit}: "
+                 f"{stays[checks['stays_over']]}"]
     if checks["spacer_rated_load_N"] is None:
         lines.append(f"spacer ({form}): no rated load given (set spacer.rated_load): "
                      f"no utilisation")

@@ -29,8 +29,12 @@ def line_statics(scene: Scene) -> dict[str, Any]:
     dict
         :data:`LINE_STATICS_KEYS`: tensions [N] and [% RTS], sags and Delta f [m].
     """
-    system = lump(scene.with_({"model.formulation": "lumped"})
-                  if scene["model.formulation"] != "lumped" else scene)
+    if scene["model.formulation"] != "lumped":
+        # The line's statics do not depend on how the ice sheds or on the section's other
+        # spans: the lumped twin sheds at once, in one span (the only scene it can express).
+        scene = scene.with_({"model.formulation": "lumped", "shedding.mode": "instant",
+                             "section.spans": 1, "shedding.span": 1})
+    system = lump(scene)
     return {
         "iced_tension_N": float(system.iced.tension),
         "bare_tension_N": float(system.bare.tension),
