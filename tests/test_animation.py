@@ -148,3 +148,37 @@ def test_solution_file_rows_are_the_models_coordinates(tmp_path):
     model.mbs.systemData.SetODE2Coordinates(last[1:1 + n_ode2].tolist(),
                                             configuration=exu.ConfigurationType.Current)
     assert np.allclose(model.current_coordinates(), traj.final_coordinates, rtol=0, atol=1e-8)
+
+
+def test_a_wave_reaches_each_spacer_section_at_its_own_time(tmp_path):
+    """docs/model.md §16: a shed from mid-span at v_s reaches the station at y at
+    |y - L/2| / v_s; the frames draw that subconductor iced until then."""
+    from reference.span_solve import solve_span
+    from reference.span_system import build_span
+
+    speed, span = 100.0, 200.0
+    system = build_span(preset("twin").with_({
+        "model.formulation": "span", "span.segments": 12, "spacer.positions": (1 / 6, 1 / 2),
+        "shedding.mode": "propagating", "shedding.speed": speed, "shedding.start": 0.5}))
+    traj = solve_span(system, t_end=0.6)
+    frames = span_frames(system, traj, np.array([0.0, 0.3, 0.6]))   # few frames: GIFs cost
+    shed = system.shed_index
+    y = system.free_static_positions[shed, np.asarray(system.stations) - 1, 1]
+    expected = np.abs(y - 0.5 * span) / speed                  # 0.667 s and 0 s
+    assert np.allclose(frames.release_times[:, shed], expected, rtol=0, atol=1e-9)
+    assert np.all(np.isinf(np.delete(frames.release_times, shed, axis=1)))   # iced ones keep it
+    assert frames.iced_diameter == pytest.approx(float(frames.diameters[1 - shed])
+                                                 if shed == 0 else frames.diameters[0])
+    assert frames.diameters[shed] < frames.iced_diameter
+    path = write_animation(frames, tmp_path / "wave.gif", dpi=30)
+    with Image.open(path) as gif:
+        assert gif.n_frames == len(frames.times)
+
+
+def test_the_history_shows_the_share_of_the_span_already_bare():
+    from comparison.output.plots.run import bare_share
+
+    assert bare_share(np.zeros(9)) is None                    # instant: all bare at t = 0
+    times, share = bare_share([0.3, np.inf, 0.1, 0.2, np.inf])  # inf: another span's node
+    assert times.tolist() == [0.1, 0.2, 0.3]
+    assert np.allclose(share, [100 / 3, 200 / 3, 100.0])

@@ -123,3 +123,27 @@ def test_span_formulation_writes_every_file(tmp_path):
     with open(tmp_path / "history.csv") as f:
         header = f.readline().strip().split(",")
     assert header[:2] == ["t_s", "theta_deg"] and "z4_m" in header and "Fs0.75:3-4_N" in header
+
+
+def test_the_history_of_a_propagating_shed_shows_the_wave(tmp_path, capsys, monkeypatch):
+    """simulate --out on a wave (docs/model.md §16): history.png carries the share of the
+    shedding span already bare, at the release times of §16's rule: the node whose static
+    position along the span is y_j is bare from |y_j - L/2| / v_s on."""
+    from comparison.output.plots import run as plots
+    from reference.span_system import build_span
+
+    drawn = []
+    monkeypatch.setattr(plots, "_draw_wave", lambda ax, wave, t_max: drawn.append(wave))
+    code, out, err = run_cli(capsys, "simulate", "--bundle", "single", "--ice-mm", "30",
+                             "--set", "model.formulation=span", "--set", "span.segments=8",
+                             "--set", "shedding.mode=propagating", "--set", "shedding.speed=50",
+                             "--t-end", "1.5", "--out", str(tmp_path))
+    assert code == 0, err
+    assert (tmp_path / "history.png").is_file() and len(drawn) == 2   # both rotation panels
+    times, share = drawn[0]
+    chain = build_span(preset("single").with_({"ice.thickness": 0.03, "span.segments": 8,
+                                               "model.formulation": "span"}))
+    y = chain.free_static_positions[0, :, 1]                       # the 7 free nodes [m]
+    assert np.allclose(times, np.sort(np.abs(y - 100.0) / 50.0), atol=1e-9)
+    assert share.tolist() == [100.0 * k / 7 for k in range(1, 8)]
+    assert "roll-over (span): not applicable (a single conductor" in out

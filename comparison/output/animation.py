@@ -78,6 +78,12 @@ class SectionFrames:
         Outline corners marked as blocked.
     force_label : str
         Colour bar label.
+    release_times : numpy.ndarray or None, shape (n_sections, n)
+        Time from which each drawn subconductor is bare [s] (inf: it keeps its ice): a
+        propagating shed (docs/model.md §16) reaches each spacer station at its own time, and
+        a circle is drawn iced (blue, D + 2b) until then.  None: ``diameters`` throughout.
+    iced_diameter : float
+        Drawn diameter of an iced subconductor [m] (with ``release_times``).
     """
 
     times: np.ndarray
@@ -93,6 +99,8 @@ class SectionFrames:
     outline: np.ndarray | None = None
     blocked: np.ndarray | None = None
     force_label: str = "member force [N] (tension +)"
+    release_times: np.ndarray | None = None
+    iced_diameter: float = 0.0
 
     @property
     def n_frames(self) -> int:
@@ -197,9 +205,14 @@ def span_frames(system, trajectory, times: np.ndarray | None = None) -> SectionF
     theta = resample(times, t, theta)
     y = system.free_static_positions[0, stations, 1]
     labels = tuple(f"spacer at y = {yk:.0f} m" for yk in y)
+    scene = system.scene
     return SectionFrames(times, positions, np.asarray(system.members), forces, theta,
-                         _diameters(system.scene, system.n, system.shed_index),
-                         int(system.shed_index), labels, _title(system.scene, trajectory.engine, system.shed_index))
+                         _diameters(scene, system.n, system.shed_index),
+                         int(system.shed_index), labels,
+                         _title(scene, trajectory.engine, system.shed_index),
+                         release_times=np.swapaxes(system.release_time[:, stations], 0, 1),
+                         iced_diameter=float(scene["conductor.diameter"])
+                         + 2.0 * float(scene["ice.thickness"]))
 
 
 def frame_frames(system, trajectory, times: np.ndarray | None = None) -> SectionFrames:
@@ -361,12 +374,21 @@ def write_animation(frames: SectionFrames, path: str | Path, *, fps: int = DEFAU
                 hit = frames.outline[f, k][frames.blocked[f, k]]
                 art["stops"].set_data(hit[:, 0], hit[:, 1])
             art["lines"].set_array(frames.forces[f, k])
+            bare = (None if frames.release_times is None
+                    else frames.times[f] >= frames.release_times[k])
             for i, (circle, label) in enumerate(zip(art["circles"], art["labels"])):
                 circle.center = (p[i, 0], p[i, 1])
+                if bare is not None:   # the wave: iced until it reaches this station
+                    circle.set_radius(0.5 * (frames.diameters[i] if bare[i]
+                                             else frames.iced_diameter))
+                    circle.set_color("tab:red" if bare[i] else "tab:blue")
                 label.set_position((p[i, 0] + offset, p[i, 1] - offset))
+            waiting = (bare is not None and not bare[frames.shed_index]
+                       and np.isfinite(frames.release_times[k, frames.shed_index]))
             art["info"].set_text(f"t = {frames.times[f]:7.3f} s\n"
                                  f"theta = {frames.rotation_deg[f, k]:7.1f} deg\n"
-                                 f"|F|max = {np.max(np.abs(frames.forces[f, k])):6.0f} N")
+                                 f"|F|max = {np.max(np.abs(frames.forces[f, k])):6.0f} N"
+                                 + ("\nice still on" if waiting else ""))
 
     try:
         # Drawn privately, then renamed over the target: a link there is replaced, never

@@ -146,7 +146,7 @@ def write_run_files(outcome, record: Mapping[str, Any], out: Path, *, title: str
     list of str
         File names written (:data:`RUN_FILES`).
     """
-    from comparison.output.plots.run import plot_run_history, plot_run_static
+    from comparison.output.plots.run import bare_share, plot_run_history, plot_run_static
     from comparison.store import code_version, record_from_outcome
 
     h = outcome_histories(outcome)
@@ -155,7 +155,10 @@ def write_run_files(outcome, record: Mapping[str, Any], out: Path, *, title: str
     write_members_csv(member_loads(h.times, h.member_forces, h.member_labels,
                                    outcome_static_member_forces(outcome)),
                       out / "members.csv", version)
-    plot_run_history(h, out / "history.png", title=title, scene=outcome.scene.to_dict())
+    release = getattr(outcome.system, "release_time", None)   # span formulations (§16)
+    wave = None if release is None else bare_share(release[outcome.system.shed_index])
+    plot_run_history(h, out / "history.png", title=title, scene=outcome.scene.to_dict(),
+                     wave=wave)
     plot_run_static(record_from_outcome(outcome, key=""), out / "static_positions.png",
                     title=title)
     write_json(record, out / "run.json")

@@ -10,7 +10,7 @@ import numpy as np
 
 from comparison.design import rotation_limit_deg
 from comparison.output.plots.paper import plot_static_positions
-from comparison.output.plots.style import plt, save_figure, tight_layout
+from comparison.output.plots.style import placeholder, plt, save_figure, tight_layout
 from reference.sampling import IMPACT_WINDOW_S
 
 if TYPE_CHECKING:  # annotations only
@@ -67,14 +67,49 @@ def _limit_lines(ax, value: float, shown: np.ndarray, text: str) -> None:
                 va="bottom", fontsize=8, color="tab:red")
 
 
-def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str, Any]) -> None:
+def bare_share(release_times) -> tuple[np.ndarray, np.ndarray] | None:
+    """The shedding wave as a step curve: (times [s], share of the shedding span's nodes bare
+    from each time on [%]), or None for an instant shed (every node bare at t = 0).
+
+    Parameters
+    ----------
+    release_times : array_like, shape (nodes,)
+        Release time t_j of each free node of the shedding subconductor [s] (docs/model.md §16;
+        inf for a node that keeps its ice, in the other spans of a section).
+    """
+    times = np.asarray(release_times, dtype=float).ravel()
+    times = np.sort(times[np.isfinite(times)])
+    if not len(times) or times[-1] <= 0.0:
+        return None
+    return times, 100.0 * np.arange(1, len(times) + 1) / len(times)
+
+
+def _draw_wave(ax, wave: tuple[np.ndarray, np.ndarray], t_max: float) -> None:
+    """The bare share on a right-hand axis: which part of the conductor has shed at t."""
+    times, share = wave
+    twin = ax.twinx()
+    t = np.concatenate([[0.0], times, [max(t_max, times[-1])]])
+    y = np.concatenate([[0.0], share, [share[-1]]])
+    twin.step(t, y, where="post", color="tab:red", linewidth=1.0, alpha=0.7)
+    twin.set_ylim(0.0, 105.0)
+    twin.set_ylabel("shedding span bare [%] (red)", color="tab:red", fontsize=8)
+    twin.tick_params(axis="y", colors="tab:red", labelsize=8)
+
+
+def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str, Any],
+                     wave: tuple[np.ndarray, np.ndarray] | None = None) -> None:
     """Rotation and every member force: the impact window and the run up to its decay.
 
     The left panels show the first :data:`reference.sampling.IMPACT_WINDOW_S`; the right ones
     run to :func:`whole_run_end` (the decay, not a 60 s axis on which the impact is a vertical
     line).  The rotation limit and the rated load (when given) are drawn as dashed lines.
+    ``wave`` (:func:`bare_share`, a propagating shed) adds the share of the shedding
+    conductor's nodes already bare to the rotation panels, and the right panels run at least
+    until the wave has passed.
     """
     end = whole_run_end(h)
+    if wave is not None:
+        end = min(max(end, float(wave[0][-1]) * 1.05), float(h.times[-1]))
     limit = rotation_limit_deg(scene)
     rated = scene.get("spacer.rated_load")
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.4))
@@ -86,6 +121,8 @@ def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str
         ax.plot(t, h.rotation_deg[shown], color="black", linewidth=1.3)
         _limit_lines(ax, limit, h.rotation_deg[shown], f"rotation limit ±{limit:g}°")
         ax.set_ylabel("rotation θ [deg] (ccw, z up)")
+        if wave is not None:
+            _draw_wave(ax, wave, t_max)
         ax = axes[1, col]
         for k, lab in enumerate(h.member_labels):
             ax.plot(t, h.member_forces[shown, k] / 1000.0, color=colors[k % len(colors)],
@@ -109,5 +146,9 @@ def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str
 
 
 def plot_run_static(record: RunRecord, path: Path, *, title: str) -> None:
-    """The Fig. 5-style static picture of one run (numbered subconductors), titled."""
+    """The Fig. 5-style static picture of one run (numbered subconductors), titled; a single
+    conductor (docs/model.md §16) has no bundle to draw, and the file says so."""
+    if record.bundle == "single":
+        placeholder(path, "single conductor: no bundle cross-section to draw")
+        return
     plot_static_positions([record], path, title=title)
