@@ -247,7 +247,12 @@ _JOINTS_NOTE = ("Exudyn's explicit integrators cannot solve the frame's joint co
 # the Exudyn one every Exudyn method, without the lumped model's fine_phase_end.
 _REFERENCE_SPAN = Support(("Radau", "BDF", "LSODA", "RK45", "DOP853"), "Radau",
                           ("rtol", "atol", "t_end", "timeout", "max_step", "jac"))
-_MULTIBODY_SPAN_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout", "uf", "options")
+_MULTIBODY_SPAN_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout", "uf", "options",
+                            "newton_tol", "late_step")
+# The lumped Exudyn solver: every method, every setting but the span solver's newton_tol and
+# late_step (which the lumped solver does not take).
+_MULTIBODY_LUMPED_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout", "fine_phase_end", "uf",
+                              "options", "solution_file", "solution_period")
 
 
 def _builtin_engines() -> dict[str, Engine]:
@@ -263,7 +268,9 @@ def _builtin_engines() -> dict[str, Engine]:
         "multibody": Engine("multibody", mb.METHODS, mb.DEFAULT_METHOD, mb.SETTINGS,
                             {"lumped": _multibody_lumped, "span": _multibody_span,
                              "lumped-frame": _multibody_frame},
-                            {"span": Support(tuple(mb.METHODS), mb.DEFAULT_METHOD,
+                            {"lumped": Support(tuple(mb.METHODS), mb.DEFAULT_METHOD,
+                                               _MULTIBODY_LUMPED_SETTINGS),
+                             "span": Support(tuple(mb.METHODS), mb.DEFAULT_METHOD,
                                              _MULTIBODY_SPAN_SETTINGS),
                              "lumped-frame": Support(mb.JOINT_METHODS, mb.JOINT_METHODS[0],
                                                      _MULTIBODY_FRAME_SETTINGS, _JOINTS_NOTE)}),

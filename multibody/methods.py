@@ -45,5 +45,9 @@ SETTINGS = (
     Setting("options", dict, "Exudyn timeIntegration settings by dotted path"),
     Setting("solution_file", str, "write Exudyn's coordinates solution file there [path]"),
     Setting("solution_period", float, "interval of the solution file's rows [s]"),
+    Setting("newton_tol", float, "Newton's absolute residual tolerance of implicit methods [N] "
+                                 "(span formulation)"),
+    Setting("late_step", float, "step after the impact window of fixed-step runs [s] (span "
+                                "formulation)"),
 )
 """The keywords :func:`multibody.solve.solve` accepts besides the method."""

@@ -71,6 +71,10 @@ impact window the step sits at the stability limit of the axial link modes, wher
 that may double the step keeps overshooting it: quad 30 mm, N = 20, 20 s, DOPRI5 1e-7 rejected
 2161 of 10 037 steps with the defaults and 77 of 8019 with these (same results to 1e-8 m)."""
 
+NEWTON_RELATIVE_OFF = 1e-14
+"""Exudyn's relative Newton tolerance when ``newton_tol`` is given: small enough that the
+absolute one in newtons decides."""
+
 STATIC_FORCE_TOLERANCE = 1e-3
 """Accepted max |net force| on any node of a static solution [N] (docs/model.md §13: link
 stiffnesses are ~1e7 N/m at coordinates of ~100 m, so 1e-10 is below round-off)."""
@@ -81,13 +85,18 @@ class StaticSolveError(RuntimeError):
 
 
 def _phases(kind: str, t_end: float, step: float,
-            releases: tuple[float, ...] = ()) -> list[tuple[float, float, float]]:
+            releases: tuple[float, ...] = (), late_step: float | None = None
+            ) -> list[tuple[float, float, float]]:
     """``(start, end, step)`` per SolveDynamic call; ``step`` is the maximum step if adaptive.
 
-    ``releases`` (docs/model.md §16, times in (0, t_end)) split the phases further: no step
-    crosses a release, each release starts a new SolveDynamic call.
+    A fixed-step run with ``late_step`` takes ``step`` through the impact window
+    (:data:`FINE_WINDOW_S`) and ``late_step`` after it.  ``releases`` (docs/model.md §16, times
+    in (0, t_end)) split the phases further: no step crosses a release, each release starts a
+    new SolveDynamic call.
     """
-    if kind == "fixed":
+    if kind == "fixed" and late_step is not None and t_end > FINE_WINDOW_S:
+        phases = [(0.0, FINE_WINDOW_S, step), (FINE_WINDOW_S, t_end, late_step)]
+    elif kind == "fixed":
         phases = [(0.0, t_end, step)]
     elif t_end <= FINE_WINDOW_S:
         phases = [(0.0, t_end, FINE_MAX_STEP)]
@@ -111,7 +120,8 @@ def _common_settings(ss: exu.SimulationSettings) -> None:
 
 
 def _dynamic_settings(method: str, kind: str, rtol: float, atol: float,
-                      options: Mapping[str, Any]) -> exu.SimulationSettings:
+                      options: Mapping[str, Any],
+                      newton_tol: float | None = None) -> exu.SimulationSettings:
     ss = exu.SimulationSettings()
     _common_settings(ss)
     ss.solution.sensors.writePeriod = 0.0   # every step: the impact lasts milliseconds
@@ -128,6 +138,12 @@ def _dynamic_settings(method: str, kind: str, rtol: float, atol: float,
         ti.absoluteTolerance = atol
         ti.stepSizeSafety = STEP_SIZE_SAFETY
         ti.stepSizeMaxIncrease = STEP_SIZE_MAX_INCREASE
+    if newton_tol is not None:
+        # A residual in newtons: Exudyn's default 1e-10 lies below the round-off of link
+        # forces of ~1e4 N, so Newton never meets it and crawls on numerical Jacobians
+        # (EXUDYN.md §10).  The relative test is turned off so that this one decides.
+        ti.newton.absoluteTolerance = newton_tol
+        ti.newton.relativeTolerance = NEWTON_RELATIVE_OFF
     for key, value in options.items():
         *path, leaf = key.split(".")
         target = ti
@@ -180,7 +196,8 @@ def _histories(model: SpanModel):
 def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = None,
                atol: float | None = None, step: float | None = None, t_end: float = 60.0,
                timeout: float | None = None, uf: str = "symbolic",
-               options: Mapping[str, Any] | None = None) -> Trajectory:
+               options: Mapping[str, Any] | None = None, newton_tol: float | None = None,
+               late_step: float | None = None) -> Trajectory:
     """Integrate the Exudyn span chain from the iced statics after shedding.
 
     Parameters
@@ -203,6 +220,13 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
         User-function mode of :func:`multibody.span_build.build_span`.
     options : mapping, optional
         Extra Exudyn settings below ``timeIntegration`` by dotted path.
+    newton_tol : float, optional
+        Implicit methods: Newton's absolute residual tolerance [N] (Exudyn's default otherwise,
+        1e-10, which the chain's forces cannot meet); ignored (with a warning) by explicit ones.
+    late_step : float, optional
+        Fixed-step methods: the step after the impact window :data:`FINE_WINDOW_S` [s]
+        (``step`` throughout otherwise); an implicit method is not held to the axial modes'
+        stability limit there.  Ignored (with a warning) by adaptive methods.
 
     Returns
     -------
@@ -226,15 +250,26 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     if timeout is not None:
         timeout = check_positive("timeout", timeout, unit="s", error=MethodError)
     options = dict(options or {})
+    if newton_tol is not None:
+        if METHODS[method].implicit:
+            newton_tol = positive_setting("newton_tol", newton_tol, 0.0)
+        else:
+            warnings.warn(f"{method} is explicit: newton_tol is ignored", stacklevel=2)
+            newton_tol = None
     if kind == "fixed":
         if rtol is not None or atol is not None:
             warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
         h = positive_setting("step", step, DEFAULT_STEP)
         rtol_v = atol_v = float("nan")
         settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h}
+        if late_step is not None:
+            settings["late_step"] = late_step = positive_setting("late_step", late_step, h)
+            settings["fine_window"] = FINE_WINDOW_S
     else:
-        if step is not None:
-            warnings.warn(f"{method} is adaptive: step is ignored (use rtol/atol)", stacklevel=2)
+        if step is not None or late_step is not None:
+            warnings.warn(f"{method} is adaptive: step and late_step are ignored (use "
+                          f"rtol/atol)", stacklevel=2)
+            late_step = None
         rtol_v = positive_setting("rtol", rtol, DEFAULT_RTOL)
         atol_v = positive_setting("atol", atol, DEFAULT_ATOL)
         h = MAX_STEP
@@ -244,6 +279,8 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
                     "step_size_max_increase": STEP_SIZE_MAX_INCREASE}
     if options:
         settings["options"] = options
+    if newton_tol is not None:
+        settings["newton_tol"] = newton_tol
     if timeout is not None:
         settings["timeout"] = timeout
 
@@ -255,9 +292,10 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     # between two SolveDynamic calls (the phases end at every release).
     model = build_span(system.at(0.0), uf=uf)
     built = time.perf_counter()
-    ss = _dynamic_settings(method, kind, rtol_v, atol_v, options)
+    ss = _dynamic_settings(method, kind, rtol_v, atol_v, options, newton_tol)
     status, message, stats, _ = run_phases(
-        model, ss, _phases(kind, t_end, h, releases), timeout, guard=kind == "adaptive",
+        model, ss, _phases(kind, t_end, h, releases, late_step), timeout,
+        guard=kind == "adaptive",
         before_phase=lambda t: model.set_node_values(*system.node_values_at(t)))
     integrated = time.perf_counter()
     times, coords, vels, forces, extras = _histories(model)

@@ -331,9 +331,14 @@ def _span_histories(system, tr) -> Histories:
     return Histories(tr.times, theta, q[..., 0], q[..., 2], tr.member_forces, labels)
 
 
-def _engines_agree(system, t_end: float) -> None:
+IMPLICIT = {"method": "GeneralizedAlpha", "step": 2e-4, "late_step": 5e-3, "newton_tol": 1e-4}
+"""The implicit Exudyn run of issue 21: a force tolerance in newtons, 2e-4 s steps through the
+impact window and 5e-3 s after (DOPRI5 is held near 2.5e-3 s by the axial link modes)."""
+
+
+def _engines_agree(system, t_end: float, **multibody) -> None:
     ref = reference_solve_span(system, t_end=t_end)
-    mb = solve_span(system, t_end=t_end)
+    mb = solve_span(system, t_end=t_end, **multibody)
     assert ref.status is Status.SUCCESS and mb.status is Status.SUCCESS, (ref.message, mb.message)
     ref_m = compute_span_metrics(system, ref, *reference_static_span(system, ref.final_coordinates))
     mb_m = compute_span_metrics(system, mb, *static_span(system, mb.final_coordinates))
@@ -368,6 +373,28 @@ def test_engines_agree_quad_small_n():
     _engines_agree(span(segments=6), t_end=1.0)
 
 
+def test_the_implicit_run_with_a_newton_tolerance_in_newtons_agrees():
+    _engines_agree(span(segments=6), t_end=1.0, **IMPLICIT)
+
+
+def test_a_newton_tolerance_in_newtons_saves_iterations_and_is_recorded():
+    # Counted, not timed: Exudyn's default 1e-10 lies below the round-off of these forces,
+    # so for the same steps Newton needs more iterations to stop.
+    system = span(segments=6)
+    fixed = {k: v for k, v in IMPLICIT.items() if k != "newton_tol"}
+    default = solve_span(system, t_end=0.5, **fixed)
+    newtons = solve_span(system, t_end=0.5, **IMPLICIT)
+    assert default.stats["steps"] == newtons.stats["steps"]
+    assert newtons.stats["newton_iterations"] < default.stats["newton_iterations"]
+    assert newtons.settings["newton_tol"] == 1e-4 and newtons.settings["late_step"] == 5e-3
+    # Two phases of fixed steps: 2e-4 s to the window's end, 5e-3 s after.
+    assert np.isclose(np.diff(newtons.times).max(), 5e-3) and np.diff(newtons.times).min() < 3e-4
+    with pytest.warns(UserWarning, match="newton_tol is ignored"):
+        solve_span(system, "DOPRI5", t_end=0.05, newton_tol=1e-4)
+    with pytest.raises(MethodError, match="newton_tol"):
+        solve_span(system, "GeneralizedAlpha", t_end=0.05, newton_tol=-1.0)
+
+
 def test_engines_agree_triple_three_spacers_small_n():
     system = span("triple", segments=8, **{"spacer.positions": (0.25, 0.5, 0.75)})
     assert system.stations == (2, 4, 6)
@@ -378,3 +405,9 @@ def test_engines_agree_triple_three_spacers_small_n():
 @pytest.mark.parametrize("bundle", ["twin", "triple", "quad"])
 def test_engines_agree_n20(bundle):
     _engines_agree(span(bundle, segments=20), t_end=20.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bundle", ["twin", "triple", "quad"])
+def test_the_implicit_run_agrees_n20(bundle):
+    _engines_agree(span(bundle, segments=20), t_end=20.0, **IMPLICIT)
