@@ -75,10 +75,22 @@ def test_declared_settings_are_exactly_the_solve_keywords(name):
         from multibody.solve import solve
     keywords = [p for p, v in inspect.signature(solve).parameters.items()
                 if v.kind is inspect.Parameter.KEYWORD_ONLY]
-    assert sorted(s.name for s in engine.settings) == sorted(keywords)
+    # The lumped formulation's solver takes exactly the settings declared for it ...
+    assert sorted(engine.settings_for("lumped")) == sorted(keywords)
     for s in engine.settings:
-        if s.choices:  # a named choice's default is its first choice
+        if s.choices and s.name in keywords:  # a named choice's default is its first choice
             assert inspect.signature(solve).parameters[s.name].default == s.choices[0]
+    # ... every formulation's solver takes every setting declared for it (a declared setting
+    # never reaches a solver as an unexpected keyword), and each declared setting is taken by
+    # some formulation.
+    taken = set()
+    for formulation in engine.implementations:
+        run = engine.implementation(formulation).solve
+        accepted = {p for p, v in inspect.signature(run).parameters.items()
+                    if v.kind is inspect.Parameter.KEYWORD_ONLY}
+        assert set(engine.settings_for(formulation)) <= accepted, formulation
+        taken |= set(engine.settings_for(formulation))
+    assert taken == {s.name for s in engine.settings}
 
 
 def test_command_line_flags_come_from_the_declarations():
