@@ -90,10 +90,11 @@ def _draw_wave(ax, wave: tuple[np.ndarray, np.ndarray], t_max: float) -> None:
     twin = ax.twinx()
     t = np.concatenate([[0.0], times, [max(t_max, times[-1])]])
     y = np.concatenate([[0.0], share, [share[-1]]])
-    twin.step(t, y, where="post", color="tab:red", linewidth=1.0, alpha=0.7)
+    # Purple: red is the rotation limit's colour on the same panels.
+    twin.step(t, y, where="post", color="tab:purple", linewidth=1.0, alpha=0.8)
     twin.set_ylim(0.0, 105.0)
-    twin.set_ylabel("shedding span bare [%] (red)", color="tab:red", fontsize=8)
-    twin.tick_params(axis="y", colors="tab:red", labelsize=8)
+    twin.set_ylabel("shedding span bare [%] (purple)", color="tab:purple", fontsize=8)
+    twin.tick_params(axis="y", colors="tab:purple", labelsize=8)
 
 
 def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str, Any],
