@@ -60,8 +60,8 @@ from multibody.build import BuildError, UF_MODES, add_cable_ties, attach_user_fu
 from multibody.laws import PLAIN_MATH, SYMBOLIC_MATH, hinge_law, hinge_user_function
 
 
-def _flip(xz) -> list[float]:
-    # Project (x, z down) -> Exudyn (x, y up, 0).
+def to_exudyn_xy(xz) -> list[float]:
+    """A project point (x, z down) [m] as an Exudyn 3-vector (x, y up, 0) [m]."""
     return [float(xz[0]), -float(xz[1]), 0.0]
 
 
@@ -166,9 +166,9 @@ def build_frame(system: FrameSystem, cables: CableSet | None = None, *,
     for i, (node, body) in enumerate(zip(arm_nodes, arm_bodies)):
         half = 0.5 * a * system.arm_direction[i]
         on_frame = mbs.AddMarker(MarkerBodyPosition(bodyNumber=frame_body,
-                                                    localPosition=_flip(system.hinge_offset[i])))
-        hinge_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=_flip(-half)))
-        clamp_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=_flip(half)))
+                                                    localPosition=to_exudyn_xy(system.hinge_offset[i])))
+        hinge_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=to_exudyn_xy(-half)))
+        clamp_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=to_exudyn_xy(half)))
         conductor = mbs.AddMarker(MarkerNodePosition(nodeNumber=nodes[i]))
         hinge_joints.append(mbs.AddObject(ObjectJointRevolute2D(
             name=f"hinge{i + 1}", markerNumbers=[on_frame, hinge_end], visualization=VObjectJointRevolute2D(show=False))))
@@ -192,7 +192,7 @@ def build_frame(system: FrameSystem, cables: CableSet | None = None, *,
 
 def _rigid_body(mbs, position, mass: float, inertia: float, gravity, graphics):
     # NodeRigidBody2D + ObjectRigidBody2D (reference point = centre of mass) + its weight.
-    node = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=_flip(position)))
+    node = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=to_exudyn_xy(position)))
     body = mbs.AddObject(ObjectRigidBody2D(nodeNumber=node, mass=float(mass),
                                            inertia=float(inertia),
                                            visualization=VObjectRigidBody2D(show=bool(graphics),
@@ -224,7 +224,7 @@ def _add_sensors(mbs, frame_node, arm_nodes, nodes, clamps, springs) -> dict:
 # as a thick line, the conductors as circles (the bare one red, as in the bars model).
 
 def _frame_graphics(system: FrameSystem) -> list:
-    corners = [_flip(h) for h in system.hinge_offset]
+    corners = [to_exudyn_xy(h) for h in system.hinge_offset]
     if len(corners) == 2:                     # a twin's frame is the bar between its hinges
         corners = corners + corners[::-1]
     color = exu.graphics.color
@@ -233,7 +233,7 @@ def _frame_graphics(system: FrameSystem) -> list:
 
 def _arm_graphics(system: FrameSystem, i: int) -> list:
     half = 0.5 * system.arm_length * system.arm_direction[i]
-    return [exu.graphics.Lines([_flip(-half), _flip(half)], color=exu.graphics.color.darkgrey)]
+    return [exu.graphics.Lines([to_exudyn_xy(-half), to_exudyn_xy(half)], color=exu.graphics.color.darkgrey)]
 
 
 def _conductor_circle(system: FrameSystem, i: int) -> dict:

@@ -34,8 +34,8 @@ from reference.result import MethodError, StaticResult, StaticSolveError, Trajec
 from multibody.frame_build import FrameModel, build_frame
 from multibody.methods import JOINT_METHODS, USER_FUNCTIONS
 from multibody.settings import quiet
-from multibody.solve import _apply_options, _settings, final_status, run_phases
-from multibody.statics import _static_settings
+from multibody.solve import apply_options, dynamic_settings, final_status, run_phases
+from multibody.statics import static_settings
 
 DEFAULT_STEP = 1e-3
 """Step after the impact phase [s]: the swing (0.1-2 Hz) and an arm resting on its stop."""
@@ -71,7 +71,7 @@ def _solve_static(model: FrameModel) -> None:
             # Twice: Exudyn's Newton test is relative to the start residual, so a second solve
             # from the first one's result meets the absolute tolerance in 1-2 iterations.
             for _ in range(2):
-                model.mbs.SolveStatic(_static_settings(scale), updateInitialValues=True)
+                model.mbs.SolveStatic(static_settings(scale), updateInitialValues=True)
     except exu.SolverError as exc:
         solver = model.mbs.sys.get("staticSolver")
         reason = solver.GetErrorString().strip() if solver is not None else ""
@@ -183,7 +183,7 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     started = time.perf_counter()
     model = released_model(system, uf)
     build_s = time.perf_counter() - started
-    ss = _settings(method, "fixed", float("nan"), float("nan"), {})
+    ss = dynamic_settings(method, "fixed", float("nan"), float("nan"), {})
     newton = ss.timeIntegration.newton
     newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE * float(np.max(system.cables.weight))
     # Full Newton, not Exudyn's default modified Newton: with one Jacobian for the whole run the
@@ -192,7 +192,7 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     # they are off by 0.011 N, and it is no dearer (quad 30 mm, 0.5 s: 1.93 s CPU at 1.0
     # Newton iterations a step, against 2.23 s at 4.8).
     newton.useModifiedNewton = False
-    _apply_options(ss.timeIntegration, options)
+    apply_options(ss.timeIntegration, options)
     fine_end = min(impact_end, t_end)
     phases = [(0.0, fine_end, h_fine)] + ([(fine_end, t_end, h)] if t_end > fine_end else [])
     status, message, stats, wall = run_phases(model, ss, phases, timeout, guard=False)

@@ -36,7 +36,7 @@ from exudyn.itemInterface import (MarkerBodyPosition, MarkerNodeCoordinate, Node
 from reference.frame_system import FrameSystem
 
 from multibody.build import attach_user_function
-from multibody.frame_build import _flip
+from multibody.frame_build import to_exudyn_xy
 from multibody.laws import PLAIN_MATH, SYMBOLIC_MATH, hinge_law, hinge_user_function
 from multibody.settings import quiet, silent_settings
 
@@ -108,11 +108,11 @@ def stiffness_damping_test(system: FrameSystem, *, amplitude: float | None = Non
     fixed = mbs.AddNode(NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     fixed_coordinate = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0))
     # 1. The frame, held in place and in rotation.
-    frame_node = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=_flip(system.centre)))
+    frame_node = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=to_exudyn_xy(system.centre)))
     frame = mbs.AddObject(ObjectRigidBody2D(nodeNumber=frame_node, mass=system.frame_mass,
                                             inertia=system.frame_inertia))
     at_centre = mbs.AddMarker(MarkerBodyPosition(bodyNumber=ground,
-                                                 localPosition=_flip(system.centre)))
+                                                 localPosition=to_exudyn_xy(system.centre)))
     frame_centre = mbs.AddMarker(MarkerBodyPosition(bodyNumber=frame, localPosition=[0.0] * 3))
     mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[at_centre, frame_centre]))
     frame_rotation = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=frame_node, coordinate=2))
@@ -121,12 +121,12 @@ def stiffness_damping_test(system: FrameSystem, *, amplitude: float | None = Non
     a = system.arm_length
     half = 0.5 * a * system.arm_direction[arm]
     midpoint = system.centre + system.hinge_offset[arm] + half
-    arm_node = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=_flip(midpoint)))
+    arm_node = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=to_exudyn_xy(midpoint)))
     arm_body = mbs.AddObject(ObjectRigidBody2D(nodeNumber=arm_node, mass=system.arm_mass,
                                                inertia=system.arm_inertia))
     on_frame = mbs.AddMarker(MarkerBodyPosition(bodyNumber=frame,
-                                                localPosition=_flip(system.hinge_offset[arm])))
-    hinge_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=arm_body, localPosition=_flip(-half)))
+                                                localPosition=to_exudyn_xy(system.hinge_offset[arm])))
+    hinge_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=arm_body, localPosition=to_exudyn_xy(-half)))
     mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[on_frame, hinge_end]))
     arm_rotation = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=arm_node, coordinate=2))
     law = hinge_law(system)

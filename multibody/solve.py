@@ -87,8 +87,21 @@ def _phases(kind: str, t_end: float, step: float, fine_end: float) -> list[tuple
     return [(0.0, fine_end, FINE_MAX_STEP), (fine_end, t_end, MAX_STEP)]
 
 
-def _apply_options(ti, options: Mapping[str, Any]) -> None:
-    # Dotted paths below timeIntegration, e.g. "generalizedAlpha.spectralRadius": 0.6.
+def apply_options(ti, options: Mapping[str, Any]) -> None:
+    """Set Exudyn ``timeIntegration`` settings by dotted path (the ``options`` setting).
+
+    Parameters
+    ----------
+    ti : exudyn timeIntegration settings
+    options : mapping
+        Dotted path below timeIntegration -> value, e.g. ``{"generalizedAlpha.spectralRadius":
+        0.6}``.
+
+    Raises
+    ------
+    MethodError
+        A path that is not a settable setting, or a value of the wrong type.
+    """
     for key, value in options.items():
         *path, leaf = key.split(".")
         target = ti
@@ -102,8 +115,10 @@ def _apply_options(ti, options: Mapping[str, Any]) -> None:
                               f"timeIntegration setting ({exc})") from None
 
 
-def _settings(method: str, kind: str, rtol: float, atol: float,
-              options: Mapping[str, Any]) -> exu.SimulationSettings:
+def dynamic_settings(method: str, kind: str, rtol: float, atol: float,
+                     options: Mapping[str, Any]) -> exu.SimulationSettings:
+    """Silent settings of a ``SolveDynamic`` run with sensors: the method, its tolerances if
+    ``kind`` is "adaptive" (rtol [-], atol [m, m/s]) and the ``options`` (:func:`apply_options`)."""
     ss = silent_settings(sensors=True)
     # The quiet default: no solution file (see _solution_file_settings for the opt-in).
     ti = ss.timeIntegration
@@ -115,7 +130,7 @@ def _settings(method: str, kind: str, rtol: float, atol: float,
         ti.automaticStepSize = True
         ti.relativeTolerance = rtol
         ti.absoluteTolerance = atol
-    _apply_options(ti, options)
+    apply_options(ti, options)
     return ss
 
 
@@ -392,7 +407,7 @@ def solve(system: LumpedSystem | None, method: str = DEFAULT_METHOD,
         # (a previous run's continued phase or a static solve left another state behind).
         model.mbs.Assemble()
     build_s = time.perf_counter() - started
-    ss = _settings(method, kind, rtol_v, atol_v, options)
+    ss = dynamic_settings(method, kind, rtol_v, atol_v, options)
     if solution_file is not None:
         _solution_file_settings(ss, solution_file, solution_period)
     status, message, stats, wall = run_phases(model, ss, _phases(kind, t_end, h, fine_phase_end),

@@ -14,7 +14,7 @@
   the Jacobian of ``(q, v)' = (v, M^-1 f(q, v))`` at the state (q, v = 0).  M, K and D come
   from Exudyn (``mbs.ComputeLinearizedSystem``: the static solver's mass matrix and its ODE2
   right-hand-side Jacobians, which for user-function connectors are forward differences, so
-  K is good to ~1e-6 of max |K|, see :func:`_static_settings`).
+  K is good to ~1e-6 of max |K|, see :func:`static_settings`).
   This is the same quantity as the eigenvalues of the reference side's first-order Jacobian
   ``[[0, I], [M^-1 dF/dq, M^-1 dF/dv]]``; the Exudyn y = -z flip is a similarity transform and
   leaves them unchanged.  Complex, in rad/s; an undamped mode of frequency f Hz gives
@@ -64,7 +64,9 @@ equilibrium (the settled end of a run, residual ~1e-5 N at 60 mm of ice) Newton 
 meet it and the solver gave up ("reduction of step size reached minimum step size")."""
 
 
-def _static_settings(weight_scale: float = 1.0) -> exu.SimulationSettings:
+def static_settings(weight_scale: float = 1.0) -> exu.SimulationSettings:
+    """Silent ``SolveStatic`` settings: full load at once, Newton's absolute tolerance
+    :data:`NEWTON_ABSOLUTE_TOLERANCE` times ``weight_scale`` (the largest weight [N])."""
     ss = silent_settings()                  # no time history in a static solve
     st = ss.staticSolver
     st.numberOfLoadSteps = 1                # full load at once: started near the equilibrium
@@ -95,7 +97,7 @@ def _residual(model: Model, q: np.ndarray) -> np.ndarray:
     # Exudyn's own ODE2 right-hand side (connector forces + loads) at (q, v = 0).
     system = model.system
     model.set_initial_state(q, np.zeros(system.n_dof))
-    rhs = ode2_residual(model, _static_settings())
+    rhs = ode2_residual(model, static_settings())
     xy = np.array([rhs[i:i + 2] for i in model.ode2_index])
     return from_exudyn(system, xy)
 
@@ -122,7 +124,7 @@ MAX_RESTARTS = 2
 def _solve_static(model: Model) -> None:
     try:
         with quiet():
-            model.mbs.SolveStatic(_static_settings(float(np.max(model.system.weight))))
+            model.mbs.SolveStatic(static_settings(float(np.max(model.system.weight))))
     except exu.SolverError as exc:
         solver = model.mbs.sys.get("staticSolver")
         reason = solver.GetErrorString().strip() if solver is not None else ""
@@ -204,7 +206,7 @@ def linearized_system(system: LumpedSystem, q: np.ndarray, *,
     """
     model = _model_at(system, q, uf)
     with quiet():
-        mass, stiff, damp = model.mbs.ComputeLinearizedSystem(_static_settings())
+        mass, stiff, damp = model.mbs.ComputeLinearizedSystem(static_settings())
     n = system.n
     # Exudyn index of each project coordinate: x_i -> node i's first, z_i -> its second.
     index = np.array([model.ode2_index[i] for i in range(n)]
