@@ -201,6 +201,12 @@ def fit_line(support: str, points: Sequence[Point]) -> Fit:
                tuple(float(s) for s in sag), tuple(float(j) for j in jump))
 
 
+def _wave_runs(points: Sequence[Point], support: str, bundle: str) -> dict[tuple, Point]:
+    """The successful wave-part runs of one support and bundle by (speed [m/s], start)."""
+    return {(p.speed, p.start): p for p in points if p.part == "wave" and p.ok
+            and p.support == support and p.bundle == bundle}
+
+
 def judge(result_points: Sequence[Point], fits: Sequence[Fit],
           plan_: SheddingPlan) -> tuple[Verdict, ...]:
     """Each published trend per support, with the numbers that decide it (module docstring)."""
@@ -214,8 +220,7 @@ def judge(result_points: Sequence[Point], fits: Sequence[Fit],
     for support in plan_.supports:
         ratios, worst = [], []
         for bundle in plan_.bundles:
-            by = {(p.speed, p.start): p for p in result_points if p.part == "wave" and p.ok
-                  and p.support == support and p.bundle == bundle}
+            by = _wave_runs(result_points, support, bundle)
             instant = by.get((INSTANT, 0.5))
             if instant is None:
                 continue
@@ -271,8 +276,7 @@ def instant_overstatement(points: Sequence[Point], plan_: SheddingPlan) -> dict:
     out = {}
     for support in plan_.supports:
         for bundle in plan_.bundles:
-            by = {(p.speed, p.start): p for p in points if p.part == "wave" and p.ok
-                  and p.support == support and p.bundle == bundle}
+            by = _wave_runs(points, support, bundle)
             instant = by.get((INSTANT, 0.5))
             if instant is None:
                 continue
