@@ -89,6 +89,14 @@ class BuildError(MethodError):
     as bad input like any other."""
 
 
+def user_function_math(uf: str):
+    """The math namespace the laws' user functions are written with for user-function mode
+    ``uf`` (SYMBOLIC_MATH or PLAIN_MATH), or BuildError naming :data:`UF_MODES`."""
+    if uf not in UF_MODES:
+        raise BuildError(f"uf = {uf!r}: must be one of {', '.join(UF_MODES)}")
+    return SYMBOLIC_MATH if uf == "symbolic" else PLAIN_MATH
+
+
 def build(system: LumpedSystem, *, uf: str = "symbolic", graphics: bool = True) -> Model:
     """Build and assemble the Exudyn model of a lumped system.
 
@@ -111,9 +119,7 @@ def build(system: LumpedSystem, *, uf: str = "symbolic", graphics: bool = True) 
     BuildError
         On an unknown ``uf``.
     """
-    if uf not in UF_MODES:
-        raise BuildError(f"uf = {uf!r}: must be one of {', '.join(UF_MODES)}")
-    ops = SYMBOLIC_MATH if uf == "symbolic" else PLAIN_MATH
+    ops = user_function_math(uf)
     container = exu.SystemContainer()
     mbs = container.AddSystem()
     keep_alive: list = []       # symbolic user functions: their trees must outlive every solve

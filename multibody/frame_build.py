@@ -56,8 +56,8 @@ from exudyn.itemInterface import (LoadMassProportional, MarkerBodyMass, MarkerBo
 
 from reference.frame_system import CableSet, FrameSystem
 
-from multibody.build import BuildError, UF_MODES, add_cable_ties, attach_user_function
-from multibody.laws import PLAIN_MATH, SYMBOLIC_MATH, hinge_law, hinge_user_function
+from multibody.build import add_cable_ties, attach_user_function, user_function_math
+from multibody.laws import hinge_law, hinge_user_function
 
 
 def to_exudyn_xy(xz) -> list[float]:
@@ -128,10 +128,8 @@ def build_frame(system: FrameSystem, cables: CableSet | None = None, *,
     BuildError
         On an unknown ``uf``.
     """
-    if uf not in UF_MODES:
-        raise BuildError(f"uf = {uf!r}: must be one of {', '.join(UF_MODES)}")
+    ops = user_function_math(uf)
     cables = system.cables if cables is None else cables
-    ops = SYMBOLIC_MATH if uf == "symbolic" else PLAIN_MATH
     container = exu.SystemContainer()
     mbs = container.AddSystem()
     keep_alive: list = []

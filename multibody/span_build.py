@@ -60,8 +60,8 @@ import exudyn as exu
 from exudyn.advancedUtilities import CreateSymbolicUserFunction
 from exudyn.itemInterface import SensorNode, SensorObject
 
-from multibody.build import UF_MODES, BuildError
-from multibody.laws import PLAIN_MATH, SYMBOLIC_MATH, SpacerLaw, spacer_member_force
+from multibody.build import user_function_math
+from multibody.laws import SYMBOLIC_MATH, SpacerLaw, spacer_member_force
 
 _FLIP_Z = np.array([1.0, 1.0, -1.0])
 
@@ -433,11 +433,10 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
     BuildError
         On an unknown ``uf``.
     """
-    if uf not in UF_MODES:
-        raise BuildError(f"uf = {uf!r}: must be one of {', '.join(UF_MODES)}")
+    ops = user_function_math(uf)
     container = exu.SystemContainer()
     mbs = container.AddSystem()
-    functions = _UserFunctions(mbs, SYMBOLIC_MATH if uf == "symbolic" else PLAIN_MATH)
+    functions = _UserFunctions(mbs, ops)
 
     ground = _add_ground(mbs)
     nodes, bodies, loads = _add_mass_points(mbs, system)
