@@ -62,7 +62,7 @@ def member_peaks(system: LumpedSystem, trajectory: Trajectory) -> tuple[MemberPe
     """Every member's peak over the sampled history, in the order of ``system.members``."""
     eq = Equations(system)
     ex, ez, _, dl, rate = member_kinematics(eq, trajectory.coordinates, trajectory.velocities)
-    elastic, _ = spacer_law(system, dl)
+    elastic, _ = spacer_law(system, dl, system.member_scale)
     forces = trajectory.member_forces
     peaks = []
     for k, (i, j) in enumerate(system.members):

@@ -200,13 +200,13 @@ def _add_spacer_members(mbs, system: LumpedSystem, nodes, ops, keep_alive: list,
                         graphics: bool):
     # A force along the member, elongation dl = L - referenceLength.  The rest length is given
     # explicitly, because Exudyn would otherwise measure it between the reference positions
-    # (the bare node's is Delta f off its nominal place).  One law for all members (docs/model.md
-    # §5): one user function is recorded per member all the same, which keeps each connector
-    # self-contained.
-    law = spacer_law(system)
+    # (the bare node's is Delta f off its nominal place).  One law for all members by default
+    # (docs/model.md §5), each member's own under spacer.diagonal_constants: one user function
+    # per member either way, which keeps each connector self-contained.
     line_width = 0.5 * float(system.scene["conductor.diameter"])
     members, functions = [], []
-    for (i, j), rest in zip(system.members, system.rest_length):
+    for k, ((i, j), rest) in enumerate(zip(system.members, system.rest_length)):
+        law = spacer_law(system, k)
         # CreateSpringDamper -> two MarkerNodePosition + ObjectConnectorSpringDamper.
         member = mbs.CreateSpringDamper(
             name=f"member{i + 1}-{j + 1}", itemNumbers=[nodes[int(i)], nodes[int(j)]],

@@ -126,8 +126,20 @@ def cable_law(system: LumpedSystem, i: int) -> CableLaw:
     )
 
 
-def spacer_law(system: LumpedSystem) -> SpacerLaw:
-    """Constants of the spacer member law (the same for every member, docs/model.md §5)."""
+def spacer_law(system, k: int) -> SpacerLaw:
+    """Constants of member ``k``'s law (docs/model.md §5), of a lumped or a span system.
+
+    docs/model.md builds c_s, c_s3 and c_s0 with l_s for every member; under
+    ``spacer.diagonal_constants = "member-length"`` they are built with the member's own rest
+    length l_k instead, here from E_s A_s of the scene, so that this engine does not reuse the
+    reference's scale factor on its forces.  The damping d_s has no length in it.
+    """
+    if system.scene["spacer.diagonal_constants"] == "member-length":
+        scene, length = system.scene, float(system.rest_length[k])
+        e_a = scene["spacer.youngs_modulus"] * scene["spacer.area"]
+        dl0 = scene["spacer.critical_elongation"]
+        return SpacerLaw(e_a / length, e_a / (3.0 * length * dl0 * dl0),
+                         -2.0 * e_a * dl0 / (3.0 * length), dl0, float(system.spacer_damping))
     return SpacerLaw(float(system.spacer_stiffness), float(system.spacer_cubic),
                      float(system.spacer_offset), float(system.critical_elongation),
                      float(system.spacer_damping))

@@ -61,7 +61,7 @@ from exudyn.advancedUtilities import CreateSymbolicUserFunction
 from exudyn.itemInterface import SensorNode, SensorObject
 
 from multibody.build import user_function_math
-from multibody.laws import SYMBOLIC_MATH, SpacerLaw, spacer_member_force
+from multibody.laws import SYMBOLIC_MATH, SpacerLaw, spacer_law, spacer_member_force
 
 _FLIP_Z = np.array([1.0, 1.0, -1.0])
 
@@ -129,13 +129,6 @@ def _link_user_function(m, stiffness: float, damping: float):
     def spring_force(mbs, t, item_number, delta_l, delta_l_t, k, c, force):
         return link_force(m, stiffness, damping, delta_l, delta_l_t)
     return spring_force
-
-
-def spacer_law(system) -> SpacerLaw:
-    """The docs/model.md §5 member constants of a span system, as the lumped model's law takes them."""
-    return SpacerLaw(float(system.spacer_stiffness), float(system.spacer_cubic),
-                     float(system.spacer_offset), float(system.critical_elongation),
-                     float(system.spacer_damping))
 
 
 def _spacer_user_function(m, law: SpacerLaw):
@@ -376,10 +369,11 @@ def _add_spacer_members(mbs, system, nodes, functions: _UserFunctions):
     # One spring-damper per member and station, between the nodes the spacer clamps
     # (station s is static node index s, free node s-1).  Rest length explicit: docs/model.md §5's
     # nominal distance, not the distance of the reference positions.
-    law = spacer_law(system)
+    laws = [spacer_law(system, b) for b in range(len(system.members))]
     members = np.empty((len(system.stations), len(system.members)), dtype=object)
     for a, station in enumerate(system.stations):
         for b, ((i, j), rest) in enumerate(zip(system.members, system.rest_length)):
+            law = laws[b]
             members[a, b] = mbs.CreateSpringDamper(
                 itemNumbers=[nodes[int(i), station - 1], nodes[int(j), station - 1]],
                 referenceLength=float(rest), stiffness=law.stiffness, damping=law.damping,

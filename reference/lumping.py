@@ -136,6 +136,11 @@ class LumpedSystem:
         0-based subconductor pairs (i, j) with i < j.
     rest_length : numpy.ndarray, shape (m,)
         l_ij [m].
+    member_scale : numpy.ndarray, shape (m,)
+        Factor on every member's spring force and tangent [-]: 1 where the constants below
+        apply as they are (docs/model.md §5), l_s / l_ij under ``spacer.diagonal_constants =
+        "member-length"`` (all three constants are proportional to 1/length, so building them
+        with l_ij is this factor on them).
     spacer_stiffness : float
         c_s = E_s A_s / l_s [N/m], slope of the linear branch.
     spacer_cubic : float
@@ -176,6 +181,7 @@ class LumpedSystem:
     aero_damping: np.ndarray
     members: np.ndarray
     rest_length: np.ndarray
+    member_scale: np.ndarray
     spacer_stiffness: float
     spacer_cubic: float
     spacer_offset: float
@@ -241,8 +247,13 @@ def _cable_states(scene: Scene, thickness: float) -> tuple[CableState, CableStat
             return CableState(m, q, catenary.horizontal_tension(q, span, length, ea),
                               catenary.mid_span_sag(q, span, length, ea), area, span, ea, length)
         return state(mu1, q1, ice_area), state(mu, q0, 0.0)
-    tension = h0 if thickness == 0.0 else cable.iced_tension(h0, q0, q1, span, ea)
-    return (CableState(mu1, q1, tension, cable.sag(q1, span, tension), ice_area, span, ea),
+    # 'composite': the ice, stress-free as it forms on the bare cable, stretches with it from
+    # then on, so every later tension change (the state change itself, a point load) meets
+    # EA + E_ice A_ice; the bare cable is the conductor alone.
+    ea_iced = ea + scene["ice.youngs_modulus"] * ice_area \
+        if scene["model.ice_stiffness"] == "composite" else ea
+    tension = h0 if thickness == 0.0 else cable.iced_tension(h0, q0, q1, span, ea_iced)
+    return (CableState(mu1, q1, tension, cable.sag(q1, span, tension), ice_area, span, ea_iced),
             CableState(mu, q0, h0, cable.sag(q0, span, h0), 0.0, span, ea))
 
 
@@ -337,7 +348,6 @@ def _lump(scene: Scene) -> LumpedSystem:
     n = scene.n
     g = scene["environment.gravity"]
     span = scene["span.length"]
-    ea = scene["conductor.youngs_modulus"] * scene["conductor.area"]
     d = scene["conductor.diameter"]
     b = scene["ice.thickness"]
     shed = scene["ice.shedding_subconductor"] - 1
@@ -374,8 +384,8 @@ def _lump(scene: Scene) -> LumpedSystem:
     if law == "catenary":  # its analytic slope at w = 0
         k_z0 = {id(s): s.point_load(0.0)[1] for s in (iced, bare)}
     else:  # the parabola's closed form (docs/model.md §3)
-        k_z0 = {id(s): cable.small_load_stiffness(s.weight_per_length, span, s.tension, ea)
-                for s in (iced, bare)}
+        k_z0 = {id(s): cable.small_load_stiffness(s.weight_per_length, span, s.tension,
+                                                  s.axial_stiffness) for s in (iced, bare)}
     tables = None
     if law in ("exact", "catenary"):
         made = {id(s): _exact_table(s, half_range) for s in (iced, bare)}
@@ -391,6 +401,8 @@ def _lump(scene: Scene) -> LumpedSystem:
         transverse_stiffness=np.array([cable.transverse_stiffness(span, s.tension) for s in state]),
         cable_poly=np.array([fits[id(s)] for s in state]), cable_law=law, cable_tables=tables,
         structural_damping=d1, aero_damping=d2, members=members, rest_length=rest,
+        member_scale=ls / rest if scene["spacer.diagonal_constants"] == "member-length"
+        else np.ones(len(rest)),
         spacer_stiffness=e_s * a_s / ls, spacer_cubic=e_s * a_s / (3 * ls * dl0**2),
         spacer_offset=-2 * e_s * a_s * dl0 / (3 * ls), critical_elongation=dl0,
         spacer_damping=2 * scene["spacer.damping_ratio"] * a_s * math.sqrt(modulus * rho_s),

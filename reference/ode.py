@@ -58,13 +58,16 @@ class Equations:
         setattr_(self, "one_state", ScalarRhs(s, self.reference, self.tables))
 
 
-def spacer_law(system: LumpedSystem, elongation):
+def spacer_law(system: LumpedSystem, elongation, scale=1.0):
     """Spring force F_s(Delta l) and tangent dF_s/dDelta l of a member (docs/model.md §5).
 
     Parameters
     ----------
     elongation : float or numpy.ndarray
         Delta l [m].
+    scale : float or numpy.ndarray
+        The members' ``member_scale`` [-], broadcast against ``elongation`` (1: the constants
+        as built with l_s).
 
     Returns
     -------
@@ -76,15 +79,17 @@ def spacer_law(system: LumpedSystem, elongation):
     dl = np.asarray(elongation, dtype=float)
     inner = np.abs(dl) < system.critical_elongation
     tangent = np.where(inner, 3.0 * system.spacer_cubic * dl * dl, system.spacer_stiffness)
-    return spacer_force(system, dl, inner), tangent
+    return spacer_force(system, dl, inner, scale), scale * tangent
 
 
-def spacer_force(system: LumpedSystem, dl: np.ndarray, inner: np.ndarray | None = None) -> np.ndarray:
-    """F_s(Delta l) alone [N] (the right-hand side needs no tangent); ``inner`` = |dl| < dl_0."""
+def spacer_force(system: LumpedSystem, dl: np.ndarray, inner: np.ndarray | None = None,
+                 scale=1.0) -> np.ndarray:
+    """F_s(Delta l) alone [N] (the right-hand side needs no tangent); ``inner`` = |dl| < dl_0,
+    ``scale`` as in :func:`spacer_law`."""
     if inner is None:
         inner = np.abs(dl) < system.critical_elongation
-    return np.where(inner, system.spacer_cubic * dl * dl * dl,
-                    np.sign(dl) * system.spacer_offset + system.spacer_stiffness * dl)
+    return scale * np.where(inner, system.spacer_cubic * dl * dl * dl,
+                            np.sign(dl) * system.spacer_offset + system.spacer_stiffness * dl)
 
 
 def cable_vertical_law(system: LumpedSystem, w):
@@ -165,7 +170,7 @@ def member_kinematics(eq: Equations, q, v):
 def member_forces(eq: Equations, q, v):
     """Axial member force F_s + F_ds [N], tension positive; shape (..., m)."""
     _, _, _, dl, rate = member_kinematics(eq, q, v)
-    fs, _ = spacer_law(eq.system, dl)
+    fs, _ = spacer_law(eq.system, dl, eq.system.member_scale)
     return fs + eq.system.spacer_damping * rate
 
 
@@ -174,7 +179,7 @@ def nodal_forces(eq: Equations, q, v) -> np.ndarray:
     s = eq.system
     n = s.n
     ex, ez, _, dl, rate = member_kinematics(eq, q, v)
-    f = spacer_force(s, dl) + s.spacer_damping * rate
+    f = spacer_force(s, dl, scale=s.member_scale) + s.spacer_damping * rate
     load = cable_vertical_law(s, q[n:])[0] if eq.tables is None else tabulated_load(eq, q[n:])
     spacer = (np.concatenate([f * ex, f * ez]).reshape(2, -1) @ eq.incidence).ravel()
     elastic = np.concatenate([s.transverse_stiffness * q[:n], load])
@@ -212,7 +217,7 @@ def force_jacobians(eq: Equations, q: np.ndarray, v: np.ndarray) -> tuple[np.nda
     s = eq.system
     n = s.n
     ex, ez, length, dl, rate = member_kinematics(eq, q, v)
-    fs, tangent = spacer_law(s, dl)
+    fs, tangent = spacer_law(s, dl, s.member_scale)
     f = fs + s.spacer_damping * rate
     kq = np.zeros((2 * n, 2 * n))
     kv = np.zeros((2 * n, 2 * n))
@@ -267,5 +272,5 @@ def mechanical_energy(eq: Equations, q, v):
     d0 = s.critical_elongation
     outer = (s.spacer_cubic * d0**4 / 4 + s.spacer_offset * (np.abs(dl) - d0)
              + s.spacer_stiffness * (dl**2 - d0**2) / 2)
-    spacer_e = np.sum(np.where(inner, s.spacer_cubic * dl**4 / 4, outer), axis=-1)
+    spacer_e = np.sum(s.member_scale * np.where(inner, s.spacer_cubic * dl**4 / 4, outer), axis=-1)
     return kinetic + cable_e + spacer_e

@@ -37,7 +37,13 @@ of the parabolic statics (the upper end is a hard rule of docs/model.md §2)."""
 
 CABLE_LAWS = ("polynomial", "exact", "catenary")
 CABLE_DAMPINGS = ("paper", "modal")
+ICE_STIFFNESSES = ("load-only", "composite")
+"""``model.ice_stiffness``: ice adds load only (docs/model.md §2 [choice], default), or the iced
+cable stretches as conductor and ice together, EA + E_ice A_ice (an alternative reading)."""
 SPACER_DAMPING_MODULI = ("secant", "youngs")
+DIAGONAL_CONSTANTS = ("spacer-length", "member-length")
+"""``spacer.diagonal_constants``: every member's law built with l_s (docs/model.md §5 [choice],
+default), or each member's with its own rest length (the quad's diagonals sqrt(2) l_s)."""
 FIT_RANGE_NAMES = ("auto", "delta-f")
 """Named values of ``model.fit_half_range``: max(1 m, 2 Delta f) (default), or Delta f itself."""
 FORMULATIONS = ("lumped", "span")
@@ -202,6 +208,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        "must be >= 0", _non_negative, plausible=(0.0, DAMPING_RATIO_MAX), slips=("%",)),
     _p("spacer.critical_elongation", 0.01, "m", "elongation Delta l_0 where the arm blocks "
        "(docs/model.md §9 [choice])", plausible=(1e-6, 2.0), slips=("mm",)),
+    _p("spacer.diagonal_constants", "spacer-length", "", "length in the member constants c_s, "
+       "c_s3, c_s0: spacer-length (l_s for every member, docs/model.md §5 [choice]) or "
+       "member-length (each member's own, the quad's diagonals sqrt(2) l_s; bars model)",
+       f"must be one of {', '.join(DIAGONAL_CONSTANTS)}", lambda v: v in DIAGONAL_CONSTANTS, str),
     _p("environment.air_density", 1.29, "kg/m^3", "air density rho_air",
        "must be >= 0", _non_negative, plausible=(0.0, 10.0)),
     _p("environment.gravity", 9.81, "m/s^2", "gravitational acceleration g",
@@ -218,6 +228,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        lambda v: v in FIT_RANGE_NAMES or (not isinstance(v, str) and 0 < v <= 1e4), float),
     _p("model.modal_mass_fraction", 0.5, "-", "share of the span mass lumped at mid-span "
        "(docs/model.md §2 [choice: 1/2])", "must be in (0, 1]", _fraction),
+    _p("model.ice_stiffness", "load-only", "", "axial stiffness of an iced cable: load-only (EA, "
+       "ice adds load but no stiffness, docs/model.md §2 [choice]) or composite (EA + E_ice A_ice, "
+       "the ice stretches with the conductor; lumped formulation, parabolic statics)",
+       f"must be one of {', '.join(ICE_STIFFNESSES)}", lambda v: v in ICE_STIFFNESSES, str),
     _p("model.spacer_damping_modulus", "secant", "", "modulus in d_s: secant E_s/3 (docs/model.md §5) "
        "or E_s (alternative reading)",
        f"must be one of {', '.join(SPACER_DAMPING_MODULI)}",

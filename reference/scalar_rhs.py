@@ -68,6 +68,7 @@ class ScalarRhs:
         self.stiffness, self.cubic = float(s.spacer_stiffness), float(s.spacer_cubic)
         self.offset, self.critical = float(s.spacer_offset), float(s.critical_elongation)
         self.damping = float(s.spacer_damping)
+        self.member_scale = s.member_scale.tolist()
 
     def _members(self, x, z, vx, vz):
         """Per member: nodes, unit vector, length, relative velocity, elongation, axial force."""
@@ -84,6 +85,8 @@ class ScalarRhs:
             else:  # np.sign(dl) * offset: dl is never 0 on this branch
                 spring = (self.offset if dl > 0 else -self.offset) + self.stiffness * dl
                 tangent = self.stiffness
+            scale = self.member_scale[m]
+            spring, tangent = scale * spring, scale * tangent
             yield i, j, ex, ez, length, dvx, dvz, spring + self.damping * rate, tangent
 
     def _cable(self, a: int, w: float) -> tuple[float, float]:

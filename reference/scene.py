@@ -234,6 +234,7 @@ class Scene:
                 f"spacer.length = {v['spacer.length']:g} m")
         self._check_span_relations(v)
         self._check_section_relations(v)
+        self._check_reading_relations(v)
         if v["shedding.mode"] == "propagating" and v["model.formulation"] != "span":
             raise SceneError(
                 f"shedding.mode = 'propagating': needs model.formulation = 'span', not "
@@ -255,6 +256,27 @@ class Scene:
                     f"spacer.positions = {positions!r}: {s:g} is not on the node grid of "
                     f"span.segments = {segments} (s N must be an integer; nodes at multiples "
                     f"of {1 / segments:g})")
+
+    @staticmethod
+    def _check_reading_relations(v: Mapping[str, Any]) -> None:
+        """Alternative readings only where the model they amend is the one in use."""
+        if v["spacer.diagonal_constants"] != "spacer-length" and v["spacer.model"] != "bars":
+            raise SceneError(
+                f"spacer.diagonal_constants = {v['spacer.diagonal_constants']!r}: needs "
+                f"spacer.model = 'bars', not {v['spacer.model']!r} (the frame has no members, "
+                f"docs/model.md §15)")
+        if v["model.ice_stiffness"] == "composite":
+            if v["model.formulation"] != "lumped":
+                raise SceneError(
+                    f"model.ice_stiffness = 'composite': needs model.formulation = 'lumped', not "
+                    f"{v['model.formulation']!r} (a chain's links would need the ice's own "
+                    f"stress-free length, and a shed would change their law, docs/model.md §2)")
+            if v["model.cable_law"] == "catenary":
+                raise SceneError(
+                    "model.ice_stiffness = 'composite': needs the parabolic statics "
+                    "(model.cable_law = 'polynomial' or 'exact'), not 'catenary' (the catenary's "
+                    "unstretched length is the bare conductor's; the ice's would be another, "
+                    "docs/model.md §2)")
 
     @staticmethod
     def _check_section_relations(v: Mapping[str, Any]) -> None:

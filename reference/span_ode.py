@@ -65,6 +65,7 @@ class SpanEquations:
         setattr_(self, "node_positions", s.static_positions.copy())
         setattr_(self, "node_velocities", np.zeros_like(s.static_positions))
         setattr_(self, "rest_length_column", s.rest_length[:, None])
+        setattr_(self, "member_scale_column", s.member_scale[:, None])
         # Rows of the flattened node array (chain-major, N+1 nodes per chain) at each member's
         # two ends, shape (m, S).
         station_rows = np.array(s.stations)[None, :]
@@ -230,7 +231,7 @@ def member_forces(eq: SpanEquations, q, v):
     """Axial member force F_s + F_ds [N], tension positive, station-major: (..., S*m)."""
     s = eq.system
     _, _, dl, rate, _ = member_kinematics(eq, q, v)
-    fs, _ = spacer_law(s, dl)
+    fs, _ = spacer_law(s, dl, s.member_scale)
     force = fs + s.spacer_damping * rate
     return force.reshape(force.shape[:-2] + (-1,))
 
@@ -313,7 +314,7 @@ def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         dvm = flat_vel[eq.member_end] - flat_vel[eq.member_start]
         mlength = np.sqrt(np.einsum("ijk,ijk->ij", dm, dm))
         em = dm / mlength[..., None]
-        fs, _ = spacer_law(s, mlength - eq.rest_length_column)
+        fs, _ = spacer_law(s, mlength - eq.rest_length_column, eq.member_scale_column)
         member_pull = (fs + s.spacer_damping * np.einsum("ijk,ijk->ij", em, dvm))[..., None] * em
         # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
         forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
@@ -379,7 +380,7 @@ def force_jacobians(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
     kl, cl = _element_blocks(np.where(taut, s.link_stiffness, 0.0),
                              np.where(taut, s.link_damping, 0.0), tension, e, length, dv)
     em, mlength, dl, mrate, mdv = member_kinematics(eq, q, v)
-    fs, tangent = spacer_law(s, dl)
+    fs, tangent = spacer_law(s, dl, s.member_scale)
     km, cm = _element_blocks(tangent, s.spacer_damping, fs + s.spacer_damping * mrate,
                              em, mlength, mdv)
     es, slength, stension = string_forces(eq, q)
@@ -441,7 +442,8 @@ def energy(eq: SpanEquations, q, v):
     d0 = s.critical_elongation
     outer = (s.spacer_cubic * d0**4 / 4 + s.spacer_offset * (np.abs(dl) - d0)
              + s.spacer_stiffness * (dl**2 - d0**2) / 2)
-    spacer = np.sum(np.where(np.abs(dl) < d0, s.spacer_cubic * dl**4 / 4, outer), axis=(-2, -1))
+    spacer = np.sum(s.member_scale * np.where(np.abs(dl) < d0, s.spacer_cubic * dl**4 / 4, outer),
+                    axis=(-2, -1))
     _, slength, _ = string_forces(eq, q)
     strings = 0.5 * s.string_stiffness * np.sum(
         np.maximum(slength - s.string_length, 0.0) ** 2, axis=(-2, -1))

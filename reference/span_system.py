@@ -74,6 +74,8 @@ class SpanSystem:
         0-based subconductor pairs, as :class:`LumpedSystem`.
     rest_length : numpy.ndarray, shape (m,)
         Member rest lengths [m].
+    member_scale : numpy.ndarray, shape (m,)
+        Factor on each member's spring force and tangent [-], as :class:`LumpedSystem`'s.
     spacer_stiffness, spacer_cubic, spacer_offset, critical_elongation, spacer_damping : float
         c_s [N/m], c_s3 [N/m^3], c_s0 [N], Delta l_0 [m], d_s [N s/m] of docs/model.md §5.
     shed_index : int
@@ -106,6 +108,7 @@ class SpanSystem:
     reporting_station: int
     members: np.ndarray
     rest_length: np.ndarray
+    member_scale: np.ndarray
     spacer_stiffness: float
     spacer_cubic: float
     spacer_offset: float
@@ -304,7 +307,7 @@ def _build(scene: Scene, lumped: LumpedSystem) -> SpanSystem:
         mass_iced=mass_iced, mass=mass, weight=mass * g, dashpot=dashpot, drag=drag,
         stations=stations,
         reporting_station=_nearest_mid_span(stations, per_span, where.shed_span),
-        members=lumped.members, rest_length=lumped.rest_length,
+        members=lumped.members, rest_length=lumped.rest_length, member_scale=lumped.member_scale,
         spacer_stiffness=lumped.spacer_stiffness, spacer_cubic=lumped.spacer_cubic,
         spacer_offset=lumped.spacer_offset, critical_elongation=lumped.critical_elongation,
         spacer_damping=lumped.spacer_damping, shed_index=shed, gravity=g,

@@ -47,3 +47,17 @@ def test_plain_float_path_equals_the_array_form(bundle, law, scale):
         branches.update((np.abs(elongation) < s.critical_elongation).tolist())
     # The states reach the spacer-law branch the scale is meant to reach.
     assert (True in branches) if scale < 1e-2 else (False in branches)
+
+
+@pytest.mark.parametrize("changes", [{"spacer.diagonal_constants": "member-length"},
+                                     {"model.ice_stiffness": "composite"}])
+def test_plain_float_path_equals_the_array_form_under_a_reading(changes):
+    s = lumped("quad", 40, **changes)
+    eq = Equations(s)
+    for y in _states(s, 3e-2):
+        expected = _array_rhs(eq, y)
+        np.testing.assert_allclose(rhs(0.0, y, eq), expected, rtol=0,
+                                   atol=1e-12 * np.max(np.abs(expected)))
+        expected_jac = _array_jacobian(eq, y)
+        np.testing.assert_allclose(jacobian(0.0, y, eq), expected_jac, rtol=0,
+                                   atol=1e-12 * np.max(np.abs(expected_jac)))

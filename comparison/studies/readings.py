@@ -80,6 +80,12 @@ READINGS: tuple[Reading, ...] = (
     Reading("fit range: ±Δf", {"model.fit_half_range": "delta-f"},
             "the cubic fitted on [−Δf, +Δf], the range the shedding cable moves, instead of "
             "max(1 m, 2Δf) (§3)"),
+    Reading("ice: composite", {"model.ice_stiffness": "composite"},
+            "the iced cable stretches as conductor and ice, EA + E_ice A_ice, instead of ice that "
+            "adds load only (§2)"),
+    Reading("diagonals: own length", {"spacer.diagonal_constants": "member-length"},
+            "the quad's diagonals with constants built with their own length √2 l_s instead of "
+            "l_s (§5)"),
 )
 """docs/model.md's reading first, then each alternative of §14 and §2-§5 on its own."""
 
