@@ -13,7 +13,7 @@ from types import ModuleType
 COMMANDS = {"simulate": "simulate", "explain": "explain", "compare": "compare",
             "reproduce": "reproduce", "work-precision": "work_precision",
             "stability": "stability", "sweep": "sweep", "readings": "readings",
-            "adequacy": "adequacy", "shedding": "shedding", "keys": "keys"}
+            "adequacy": "adequacy", "shedding": "shedding", "frame": "frame", "keys": "keys"}
 """Command name -> module name in this package."""
 
 

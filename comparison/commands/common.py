@@ -387,6 +387,20 @@ def _csv_list(text: str, what: str, convert):
     return values
 
 
+def number_list(text: str, name: str, low: float, high: float) -> tuple[float, ...]:
+    """``--speeds 10,50``: finite numbers in [low, high], at least one (``name``: the flag)."""
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ArgumentError(f"--{name} = {text!r}: must be numbers separated by commas") from None
+    for v in values:
+        if not (math.isfinite(v) and low <= v <= high):
+            raise ArgumentError(f"--{name}: {v!r} must be a number in [{low:g}, {high:g}]")
+    if not values:
+        raise ArgumentError(f"--{name} = {text!r}: give at least one value")
+    return values
+
+
 def bundle_list(text: str) -> list[str]:
     """``--bundles twin,quad``: distinct bundle names."""
     values = _csv_list(text, "bundles", str)

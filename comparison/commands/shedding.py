@@ -19,7 +19,7 @@ from pathlib import Path
 
 from comparison.commands.common import (ArgumentError, add_execution_arguments,
                                         add_output_arguments, bundle_list, check_workers,
-                                        sweep_executor, thickness_list)
+                                        number_list, sweep_executor, thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
 from comparison.store import Store
 from comparison.studies.shedding import SUPPORTS, SheddingPlan
@@ -53,19 +53,6 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
-def _numbers(text: str, name: str, low: float, high: float) -> tuple[float, ...]:
-    try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise ArgumentError(f"--{name} = {text!r}: must be numbers separated by commas") from None
-    for v in values:
-        if not (math.isfinite(v) and low <= v <= high):
-            raise ArgumentError(f"--{name}: {v!r} must be a number in [{low:g}, {high:g}]")
-    if not values:
-        raise ArgumentError(f"--{name} = {text!r}: give at least one value")
-    return values
-
-
 def plan_from_args(args: argparse.Namespace) -> SheddingPlan:
     """The study's plan from the command line (bad input: ArgumentError, exit 2)."""
     supports = tuple(s.strip() for s in args.supports.split(",") if s.strip())
@@ -79,8 +66,8 @@ def plan_from_args(args: argparse.Namespace) -> SheddingPlan:
     return SheddingPlan(
         thicknesses_mm=tuple(thickness_list(args.thicknesses)),
         bundles=tuple(bundle_list(args.bundles)), wave_ice_mm=args.wave_ice_mm,
-        speeds=_numbers(args.speeds, "speeds", 0.1, 1e4),
-        starts=_numbers(args.starts, "starts", 0.0, 1.0), supports=supports,
+        speeds=number_list(args.speeds, "speeds", 0.1, 1e4),
+        starts=number_list(args.starts, "starts", 0.0, 1.0), supports=supports,
         segments=args.segments, t_end=args.t_end)
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
 from comparison.output.adequacy_report import reproduction_section
+from comparison.output.frame_report import reproduction_section as frame_section
 from comparison.output.shedding_report import reproduction_section as shedding_section
 from comparison.output.assumptions import assumptions_blocks
 from comparison.output.document import write_document
@@ -173,8 +174,9 @@ def write_report(records: Sequence[RunRecord], scene_agreements: Sequence[SceneA
     blocks = _blocks(records, scene_agreements, claim_list, figures, optional, tolerances, info,
                      readings)
     at = blocks.index(("h", 2, "Metrics of every run"))
-    # The adequacy and shedding studies, if they ran here (else how to produce them).
-    blocks[at:at] = reproduction_section(out_dir) + shedding_section(out_dir)
+    # The adequacy, frame and shedding studies, if they ran here (else how to produce them).
+    blocks[at:at] = (reproduction_section(out_dir) + frame_section(out_dir)
+                     + shedding_section(out_dir))
     write_document(out_dir, "report", blocks, "Spacer reproduction report")
     return claim_list
 

@@ -1,0 +1,286 @@
+"""Where do the paper's bars suffice?  The bars (docs/model.md §5) against the frame with hinged
+arms (§15), on the paper's grid and over the published range of hinges.
+
+::
+
+    from comparison.studies.frame_adequacy import FramePlan, run_frame_study
+    result = run_frame_study(FramePlan(), Store("out/store"))
+    result.suffices             # per judged metric: where the bars are within the bar of the frame
+    result.spike                # the quad's peak clamp force, frame over bars, per hinge
+
+Two parts, on the lumped formulation with the reference engine at its default method and end time
+(the bars runs are ``reproduce``'s own, so a shared store serves them):
+
+* **the grid**: every bundle at every ice thickness of the paper, bars and frame (the default
+  hinge of §15: K_θ 1000 N m/rad, ψ_b = Δl_0/a = 4.77°);
+* **the hinge sweep**: the triple and the quad at 30 mm, frame, over the published range of
+  hinges (K_θ 1e2-1e4 N m/rad, block angle 3-10°), one hinge per run, the rest of §15 at default.
+
+The bars *suffice* for a metric where they are within :data:`comparison.agreement.
+ADEQUACY_TOLERANCES` of the frame (2° on a rotation, 5 % on a force): the same bar as the
+adequacy study's lumped-against-span.  The clamp force is the largest pin force on a
+subconductor (the bars' is |Σ_j F_ij e_ij|, the frame's the clamp joint's own force).  The
+paper's force claims 3a, 3b and 4 are judged on the frame's runs as on the bars' (on
+``max_spacer_force_N``, the clamp force in the frame model).  The frame in the span formulation
+(a frame at every station) is not built, so this study compares the lumped bars and frame only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from comparison.agreement import ADEQUACY_TOLERANCES, Tolerances
+from comparison.engines import ENGINES, MethodSpec
+from comparison.store import RunRecord, Store
+from comparison.studies.claims import Judgement, judge, metric_table
+from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
+from comparison.sweep import plan, run_sweep
+from reference.scene import Scene, preset
+
+HINGE_STIFFNESSES = (100.0, 300.0, 1000.0, 3000.0, 10000.0)
+"""K_θ of the sweep [N m/rad]: the published range 1e2-1e4 (docs/model.md §15)."""
+BLOCK_ANGLES_DEG = (3.0, 5.0, 7.0, 10.0)
+"""ψ_b of the sweep [deg]: the published range 3-10°."""
+
+JUDGED = (("max_rotation_deg", "rotation"), ("static_rotation_deg", "rotation"),
+          ("max_clamp_force_N", "force"))
+"""(metric, kind) the bars are judged on: a rotation within 2°, a force within 5 %."""
+
+CLAIMS_JUDGED = ("3a", "3b", "4")
+"""The paper's claims on the spacer force (docs/model.md §11), judged under both spacer models."""
+
+
+@dataclass(frozen=True)
+class FramePlan:
+    """What the study runs.
+
+    Attributes
+    ----------
+    bundles, thicknesses_mm : tuple
+        The grid (default the paper's: twin, triple, quad at 10-60 mm).
+    sweep_bundles : tuple of str
+        Bundles of the hinge sweep (the twin's hinges hardly turn: its rotation is a rigid turn
+        of the whole spacer).
+    sweep_ice_mm : float
+        Ice of the hinge sweep [mm].
+    hinge_stiffnesses : tuple of float
+        K_θ [N m/rad].
+    block_angles_deg : tuple of float
+        ψ_b [deg].
+    t_end : float or None
+        End time [s]; None: the engine's default (60 s, reproduce's runs).
+    """
+
+    bundles: tuple[str, ...] = PAPER_BUNDLES
+    thicknesses_mm: tuple[float, ...] = PAPER_THICKNESSES_MM
+    sweep_bundles: tuple[str, ...] = ("triple", "quad")
+    sweep_ice_mm: float = 30.0
+    hinge_stiffnesses: tuple[float, ...] = HINGE_STIFFNESSES
+    block_angles_deg: tuple[float, ...] = BLOCK_ANGLES_DEG
+    t_end: float | None = None
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run: its part ("grid" or "hinge"), scene coordinates, hinge (NaN: default) and record."""
+
+    part: str
+    model: str                # "bars" or "frame"
+    bundle: str
+    ice_mm: float
+    hinge_stiffness: float    # K_θ [N m/rad], NaN for the bars and the default hinge
+    block_angle_deg: float    # ψ_b [deg], NaN likewise
+    record: RunRecord
+
+    @property
+    def ok(self) -> bool:
+        return self.record.ok
+
+    def metric(self, key: str) -> float:
+        value = self.record.metrics.get(key, math.nan)
+        return math.nan if value is None else float(value)
+
+    @property
+    def reached_stop(self) -> bool:
+        """Some arm turned past its block angle during the run (a frame run only).
+
+        Not ``time_blocked_s > 0``: that counts only time past 1.01 ψ_b (docs/model.md §15),
+        and a strike that just reaches the stop (K_θ 100 N m/rad, ψ_b 10°: 10.05°) is an impact
+        all the same.
+        """
+        scene = self.record.scene
+        block = scene.get("spacer.block_angle_deg")
+        if block is None:  # §15's default: the clamp travels Δl_0 before the arm blocks
+            block = math.degrees(scene["spacer.critical_elongation"] / scene["spacer.arm_length"])
+        return self.metric("max_hinge_rotation_deg") > block
+
+
+@dataclass(frozen=True)
+class Sufficiency:
+    """One judged metric: the scenes where the bars are within the bar of the frame."""
+
+    metric: str
+    within: tuple[tuple[str, float], ...]
+    outside: tuple[tuple[str, float, float], ...]   # (bundle, ice mm, frame - bars or ratio - 1)
+    largest: float                                   # the largest |difference| (deg, or relative)
+    tolerance: float
+
+    @property
+    def total(self) -> int:
+        return len(self.within) + len(self.outside)
+
+
+@dataclass(frozen=True)
+class SpikeRow:
+    """The hinge sweep's peak clamp force of one bundle and hinge against the bars'."""
+
+    bundle: str
+    hinge_stiffness: float
+    block_angle_deg: float
+    clamp_force_N: float
+    bars_clamp_force_N: float
+    max_hinge_rotation_deg: float
+    reached_stop: bool
+    max_rotation_deg: float
+
+    @property
+    def ratio(self) -> float:
+        return self.clamp_force_N / self.bars_clamp_force_N
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """The study's runs and what they show."""
+
+    plan: FramePlan
+    points: tuple[Point, ...]
+    suffices: tuple[Sufficiency, ...]
+    spike: tuple[SpikeRow, ...]
+    claims: dict[str, dict[str, Judgement]]     # model -> claim number -> judgement
+    n_run: int
+    n_cached: int
+    wall_time_s: float
+
+    @property
+    def failed(self) -> tuple[Point, ...]:
+        return tuple(p for p in self.points if not p.ok)
+
+    def grid_point(self, model: str, bundle: str, ice_mm: float) -> Point | None:
+        """The grid run of a spacer model and scene, or None."""
+        return next((p for p in self.points if p.part == "grid" and p.model == model
+                     and p.bundle == bundle and p.ice_mm == ice_mm), None)
+
+
+def scene_of(bundle: str, ice_mm: float, model: str, hinge_stiffness: float = math.nan,
+             block_angle_deg: float = math.nan) -> Scene:
+    """The paper's scene of (bundle, ice) with the spacer model and, if given, the hinge."""
+    values = {"ice.thickness": ice_mm / 1000.0}
+    if model == "frame":
+        values["spacer.model"] = "frame"
+        if not math.isnan(hinge_stiffness):
+            values["spacer.hinge_stiffness"] = hinge_stiffness
+        if not math.isnan(block_angle_deg):
+            values["spacer.block_angle_deg"] = block_angle_deg
+    return preset(bundle).with_(values)
+
+
+def coordinates(plan_: FramePlan) -> list[tuple]:
+    """Every (part, model, bundle, ice mm, K_θ, ψ_b) of the plan (NaN: the default hinge)."""
+    nan = math.nan
+    out = [("grid", m, b, t, nan, nan) for b, t in paper_grid(plan_.bundles, plan_.thicknesses_mm)
+           for m in ("bars", "frame")]
+    for b in plan_.sweep_bundles:
+        out.append(("hinge", "bars", b, plan_.sweep_ice_mm, nan, nan))
+        out += [("hinge", "frame", b, plan_.sweep_ice_mm, k, psi)
+                for k in plan_.hinge_stiffnesses for psi in plan_.block_angles_deg]
+    return out
+
+
+def method_spec(plan_: FramePlan) -> MethodSpec:
+    """The reference engine's default method (the same in both spacer models' formulations)."""
+    settings = {} if plan_.t_end is None else {"t_end": plan_.t_end}
+    return MethodSpec("reference", ENGINES["reference"].default_method, settings)
+
+
+def sufficiency(points: Sequence[Point], key: str, kind: str,
+                tolerances: Tolerances = ADEQUACY_TOLERANCES) -> Sufficiency:
+    """Where the bars' ``key`` is within the tolerance of the frame's, over the grid."""
+    tolerance = tolerances.rotation_deg if kind == "rotation" else tolerances.force_rel
+    frames = {(p.bundle, p.ice_mm): p for p in points
+              if p.part == "grid" and p.model == "frame" and p.ok}
+    within, outside, largest = [], [], 0.0
+    for p in points:
+        if p.part != "grid" or p.model != "bars" or not p.ok or (p.bundle, p.ice_mm) not in frames:
+            continue
+        bars, frame = p.metric(key), frames[(p.bundle, p.ice_mm)].metric(key)
+        diff = frame - bars if kind == "rotation" else frame / bars - 1.0
+        largest = max(largest, abs(diff))
+        if abs(diff) <= tolerance:
+            within.append((p.bundle, p.ice_mm))
+        else:
+            outside.append((p.bundle, p.ice_mm, diff))
+    return Sufficiency(key, tuple(within), tuple(outside), largest, tolerance)
+
+
+def spike_rows(points: Sequence[Point]) -> tuple[SpikeRow, ...]:
+    """Every successful hinge-sweep run against the bars' run of its scene."""
+    bars = {p.bundle: p for p in points if p.part == "hinge" and p.model == "bars" and p.ok}
+    return tuple(
+        SpikeRow(p.bundle, p.hinge_stiffness, p.block_angle_deg, p.metric("max_clamp_force_N"),
+                 bars[p.bundle].metric("max_clamp_force_N"), p.metric("max_hinge_rotation_deg"),
+                 p.reached_stop, p.metric("max_rotation_deg"))
+        for p in points if p.part == "hinge" and p.model == "frame" and p.ok and p.bundle in bars)
+
+
+def spike_verdict(rows: Sequence[SpikeRow], bundle: str = "quad") -> str:
+    """Does the bundle's impact spike survive a real hinge?  The sentence with its numbers."""
+    mine = [r for r in rows if r.bundle == bundle]
+    if not mine:
+        return f"not evaluable: no hinge-sweep run of the {bundle}"
+    blocked = [r for r in mine if r.reached_stop]
+    held = [r for r in mine if not r.reached_stop]
+
+    def span(rs):
+        return f"{min(r.ratio for r in rs):.2f}-{max(r.ratio for r in rs):.2f}"
+    parts = []
+    if blocked:
+        parts.append(f"where an arm reaches its stop ({len(blocked)} of {len(mine)} hinges) the "
+                     f"peak clamp force is {span(blocked)} times the bars'")
+    if held:
+        parts.append(f"where the hinge holds ({len(held)} of {len(mine)}) it is {span(held)} "
+                     f"times")
+    survives = ("survives" if all(r.ratio >= 1.0 for r in mine) else
+                "does not survive" if all(r.ratio < 1.0 for r in mine) else
+                "survives only where the arm blocks" if all(r.ratio >= 1.0 for r in blocked)
+                and all(r.ratio < 1.0 for r in held) else "depends on the hinge")
+    return f"{survives}: " + "; ".join(parts)
+
+
+def _scene_key(scene: Scene) -> tuple:
+    return (scene.bundle, tuple(sorted(scene.to_dict().items())))
+
+
+def run_frame_study(plan_: FramePlan, store: Store, *, workers: int | None = None,
+                    progress: bool | None = None) -> FrameResult:
+    """Run (or read from the store) every point; judge the bars and the claims."""
+    coords = coordinates(plan_)
+    scenes = [scene_of(b, t, m, k, psi) for _, m, b, t, k, psi in coords]
+    # One task per distinct scene: the sweep's bars run at 30 mm is the grid's own.
+    keys = [_scene_key(s) for s in scenes]
+    first = {key: scene for key, scene in zip(keys, scenes)}
+    sweep = run_sweep(plan(list(first.values()), [method_spec(plan_)]), store, workers=workers,
+                      progress=progress)
+    by_key = dict(zip(first, sweep.records))
+    points = tuple(Point(part, m, b, t, k, psi, by_key[key])
+                   for (part, m, b, t, k, psi), key in zip(coords, keys))
+    suffices = tuple(sufficiency(points, key, kind) for key, kind in JUDGED)
+    claims = {}
+    for model in ("bars", "frame"):
+        records = [p.record for p in points if p.part == "grid" and p.model == model]
+        labels = {r.label for r in records}
+        judged = judge(metric_table(records, labels.pop())) if len(labels) == 1 else {}
+        claims[model] = {c: judged[c] for c in CLAIMS_JUDGED if c in judged}
+    return FrameResult(plan_, points, suffices, spike_rows(points), claims, sweep.n_run,
+                       sweep.n_cached, sweep.wall_time_s)
