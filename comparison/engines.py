@@ -236,7 +236,7 @@ def _multibody_frame() -> Implementation:
 # coordinates are an ODE; the implicit ones on finite-difference Jacobians), the multibody
 # engine its implicit ones only, which alone solve the joints' constraints.
 _REFERENCE_FRAME_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout", "max_step")
-_MULTIBODY_FRAME_SETTINGS = ("step", "t_end", "timeout", "uf", "options")
+_MULTIBODY_FRAME_SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "options")
 _JOINTS_NOTE = ("Exudyn's explicit integrators cannot solve the frame's joint constraints "
                 "(docs/model.md §15)")
 

@@ -49,5 +49,7 @@ SETTINGS = (
                                  "(span formulation)"),
     Setting("late_step", float, "step after the impact window of fixed-step runs [s] (span "
                                 "formulation)"),
+    Setting("fine_step", float, "step inside the impact phase [s] (frame model; the step "
+                                "after it is 'step')"),
 )
 """The keywords :func:`multibody.solve.solve` accepts besides the method."""

@@ -21,9 +21,16 @@ from comparison.commands.common import (add_execution_arguments, check_positive_
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.formulations import DEFAULT_FORMULATION, formulation_of
 from comparison.store import Store
+from comparison.studies.frame_work_precision import T_END_S as FRAME_T_END_S
+
+FRAME_FORMULATION = "lumped-frame"
+"""The frame model's formulation (docs/model.md §15), studied by its own work-precision."""
 
 DEFAULT_TIMEOUT_S = 20.0
-"""Wall-clock limit per run [s] (a point that hits it is re-run once on its own)."""
+"""Wall-clock limit per run [s] of the bars study (a point that hits it is re-run once on its
+own).  The frame study has none by default: its finest points take minutes by design."""
+BARS_T_END_S = 60.0
+"""End time of the bars study's runs [s]."""
 
 
 def register(sub) -> None:
@@ -40,12 +47,14 @@ def register(sub) -> None:
                    help="override a scene key (repeatable)")
     p.add_argument("--out", default="out", type=nonempty_path,
                    help="output directory (default: out)")
-    p.add_argument("--t-end", type=float, default=60.0, help="end time of every run [s] (default 60)")
+    p.add_argument("--t-end", type=float, default=None,
+                   help=f"end time of every run [s] (default {BARS_T_END_S:g}; the frame model: "
+                        f"{FRAME_T_END_S:g})")
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
-    p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
-                   help=f"wall-clock limit per run [s] (default {DEFAULT_TIMEOUT_S:g}); a point "
-                        "that hits it while it had under 80%% of a CPU is re-run once on its "
-                        "own; a timeout is reported as such")
+    p.add_argument("--timeout", type=float, default=None,
+                   help=f"wall-clock limit per run [s] (default {DEFAULT_TIMEOUT_S:g}; the frame "
+                        "model: none); a point that hits it while it had under 80%% of a CPU "
+                        "is re-run once on its own; a timeout is reported as such")
     add_execution_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="2 points per method, t_end 1 s, 1 timing (for tests)")
@@ -77,17 +86,23 @@ def main(args: argparse.Namespace) -> int:
     from comparison.studies.work_precision import run_work_precision
 
     scenes = _scenes(args)
-    for scene in scenes:
-        # Its converged reference and peak refinement are the lumped bars model's ODE.
-        if formulation_of(scene) != DEFAULT_FORMULATION:
-            raise ArgumentError(f"work-precision: the {formulation_of(scene)} formulation is not "
-                                f"studied yet; the study takes the lumped bars model "
-                                "(model.formulation = lumped, spacer.model = bars)")
+    forms = {formulation_of(scene) for scene in scenes}
+    for form in forms:
+        # The bars study's converged reference and peak refinement are the lumped bars ODE's;
+        # the frame has a study of its own.
+        if form not in (DEFAULT_FORMULATION, FRAME_FORMULATION):
+            raise ArgumentError(f"work-precision: the {form} formulation is not studied yet; "
+                                "the study takes the lumped bars model and the lumped frame "
+                                "(model.formulation = lumped, spacer.model = bars or frame)")
     check_positive_flags(args, ("t_end", "timeout"))
+    if forms == {FRAME_FORMULATION}:  # every scene of a call shares its --set keys
+        return _frame_main(args, scenes)
     if args.timings < 1:
         raise ArgumentError(f"--timings = {args.timings}: must be >= 1")
     check_workers(args)
-    t_end, timings = (min(args.t_end, 1.0), 1) if args.quick else (args.t_end, args.timings)
+    t_end = BARS_T_END_S if args.t_end is None else args.t_end
+    timeout = DEFAULT_TIMEOUT_S if args.timeout is None else args.timeout
+    t_end, timings = (min(t_end, 1.0), 1) if args.quick else (t_end, args.timings)
     check_t_end(t_end)
     out = Path(args.out)
     prepare_outputs(out, out / "store")
@@ -95,7 +110,7 @@ def main(args: argparse.Namespace) -> int:
     with sweep_executor(args):
         for scene in scenes:
             result = run_work_precision(scene, t_end=t_end, quick=args.quick, n_timings=timings,
-                                        timeout=args.timeout, store=Store(out / "store"),
+                                        timeout=timeout, store=Store(out / "store"),
                                         workers=args.workers,
                                         progress=False if args.no_progress else None)
             results.append(result)
@@ -116,4 +131,35 @@ def main(args: argparse.Namespace) -> int:
                                   "Work-precision across scenes")
         print(render_markdown(blocks))
     print("wrote " + ", ".join(str(w) for w in written) + " and the charts")
+    return EXIT_OK
+
+
+def _frame_main(args: argparse.Namespace, scenes: list) -> int:
+    """The frame model's study (:mod:`comparison.studies.frame_work_precision`) per scene."""
+    import dataclasses
+
+    from comparison.output.document import render_markdown
+    from comparison.output.frame_work_precision_report import blocks, write_frame_work_precision
+    from comparison.studies.frame_work_precision import (LINES, quick_lines,
+                                                         run_frame_work_precision)
+
+    check_workers(args)
+    t_end = FRAME_T_END_S if args.t_end is None else args.t_end
+    if args.quick:
+        t_end = min(t_end, 1.0)
+    check_t_end(t_end)
+    lines = quick_lines() if args.quick else LINES
+    if args.timeout is not None:  # every point under the limit, as in the bars study
+        lines = tuple(dataclasses.replace(line, timeout=args.timeout) for line in lines)
+    out = Path(args.out)
+    prepare_outputs(out, out / "store")
+    written = []
+    with sweep_executor(args):
+        for scene in scenes:
+            result = run_frame_work_precision(scene, Store(out / "store"), t_end=t_end,
+                                              lines=lines, workers=args.workers,
+                                              progress=False if args.no_progress else None)
+            written += write_frame_work_precision(result, out)
+            print(render_markdown(blocks(result)))
+    print("wrote " + ", ".join(str(w) for w in written))
     return EXIT_OK
