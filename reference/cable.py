@@ -163,6 +163,76 @@ def transverse_stiffness(span: float, tension: float) -> float:
     return 4.0 * tension / span
 
 
+def _transverse_root(u, q, span: float, tension, ea):
+    """s = H + h of the transverse cubic at u, with its g [N] and K [N] (docs/model.md §4).
+
+    ``s^3 + (g - H - K) s^2 - g H^2 = 0``, g = EA q^2 L^2/(24 H^2), K = 2 EA u^2/L^2: the
+    largest real root, one batched companion-matrix solve for every point.
+    """
+    u = np.asarray(u, dtype=float)
+    g = ea * q**2 * span**2 / (24.0 * tension**2)
+    k = 2.0 * ea * u**2 / span**2
+    c2 = np.broadcast_to(g - tension - k, np.broadcast(u, g).shape)
+    c0 = np.broadcast_to(-g * tension**2, c2.shape)
+    s = _largest_real_roots(1.0, c2.ravel(), np.zeros(c2.size), c0.ravel()).reshape(c2.shape)
+    return s, g, k
+
+
+def transverse_load_and_slope(u, q, span: float, tension, ea):
+    """Exact transverse point-load law P_x(u) and its slope dP_x/du [N, N/m] (docs/model.md §4).
+
+    The law that §4's linearisation c_x = 4H/L approximates: a mid-span transverse load P on
+    the parabolic cable (q, H) moves it by ``u = P L/(4 s)``, s = H + h, with h from the §3
+    compatibility cubic without the qP term.  With P = 4 u s/L substituted, that cubic times
+    s^2 EA/L is
+
+        F(s, u) = s^3 + (g - H - K) s^2 - g H^2 = 0,   g = EA q^2 L^2/(24 H^2),  K = 2 EA u^2/L^2,
+
+    whose largest real root is s = H at u = 0 and grows with u^2 (h >= 0: the law stiffens; it
+    is odd in u).  The slope is analytic: ``dP/du = (4/L)(s + u ds/du)`` with
+    ``ds/du = -F_u/F_s = (4 EA u s^2/L^2)/(3 s^2 + 2(g - H - K) s)``; at u = 0 it is 4H/L = c_x.
+
+    Parameters
+    ----------
+    u : float or numpy.ndarray
+        Transverse mid-span displacement [m], shape (...,), or (..., n) with per-cable constants.
+    q : float or numpy.ndarray
+        Weight per length [N/m], scalar or shape (n,), broadcast against ``u``.
+    span : float
+        L [m].
+    tension, ea : float or numpy.ndarray
+        H [N] and EA [N], like ``q``.
+
+    Returns
+    -------
+    load, slope : numpy.ndarray or float
+        P_x [N] and dP_x/du [N/m], the broadcast shape of the inputs (floats for scalars).
+    """
+    s, g, k = _transverse_root(u, q, span, tension, ea)
+    u = np.asarray(u, dtype=float)
+    ds_du = 4.0 * ea * u * s**2 / span**2 / (3.0 * s**2 + 2.0 * (g - tension - k) * s)
+    load = 4.0 * u * s / span
+    slope = 4.0 / span * (s + u * ds_du)
+    if np.ndim(load):
+        return load, slope
+    return float(load), float(slope)
+
+
+def transverse_energy(u, q, span: float, tension, ea):
+    """Potential of the exact transverse law, V(u) = integral of P_x from 0 to u [J] (§4).
+
+    Closed form: on the root s(u) of :func:`transverse_load_and_slope`'s cubic,
+    ``u^2 = (L^2/(2 EA))(s - H + g - g H^2/s^2)``, so
+    ``V = int (4 s u/L) du = int (2s/L) d(u^2) = (L/EA)[(s^2 - H^2)/2 + 2 g H^2 (1/H - 1/s)]``
+    ``= (L/EA) h ((s + H)/2 + 2 g H/s)``.  The increment h comes from the same relation,
+    ``h = K/(1 + g(s + H)/s^2)``, not as the difference s - H, which loses its digits at small
+    u.  Broadcasts like :func:`transverse_load_and_slope`.
+    """
+    s, g, k = _transverse_root(u, q, span, tension, ea)
+    h = k / (1.0 + g * (s + tension) / s**2)
+    return span / ea * h * ((s + tension) / 2.0 + 2.0 * g * tension / s)
+
+
 def fit_points(half_range: float) -> np.ndarray:
     """The FIT_POINTS equally spaced displacements on [-R, R] of the cubic fit [m]."""
     return np.linspace(-half_range, half_range, FIT_POINTS)

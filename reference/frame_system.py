@@ -64,6 +64,8 @@ class CableSet:
         m_i g [N], the preload of a formulation that keeps gravity (as the bars model's).
     transverse_stiffness : numpy.ndarray, shape (n,)
         c_x [N/m].
+    transverse_states : tuple of CableState or None
+        The statics of each exact transverse law P_x (docs/model.md §4), or None for c_x x.
     cable_poly : numpy.ndarray, shape (n, 3)
         (a1, a2, a3) of P_z(w) [N/m, N/m^2, N/m^3].
     cable_tables : tuple or None
@@ -79,6 +81,7 @@ class CableSet:
     mass: np.ndarray
     weight: np.ndarray
     transverse_stiffness: np.ndarray
+    transverse_states: tuple | None
     cable_poly: np.ndarray
     cable_tables: tuple | None
     structural_damping: np.ndarray
@@ -192,6 +195,8 @@ def _cable_set(lumped: LumpedSystem, cable_mass: np.ndarray, take: np.ndarray) -
     return CableSet(
         mass=cable_mass[take], weight=cable_mass[take] * lumped.gravity,
         transverse_stiffness=lumped.transverse_stiffness[take],
+        transverse_states=None if lumped.transverse_states is None else tuple(
+            lumped.transverse_states[k] for k in take),
         cable_poly=lumped.cable_poly[take],
         cable_tables=None if lumped.cable_tables is None else tuple(
             lumped.cable_tables[k] for k in take),

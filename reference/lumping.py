@@ -118,7 +118,14 @@ class LumpedSystem:
     gravity : float
         g [m/s^2].
     transverse_stiffness : numpy.ndarray
-        c_x [N/m].
+        c_x = 4H/L [N/m]: the linear transverse law, and the small-load slope of the exact one
+        (the summaries' damping ratios and frequencies use it for either law).
+    transverse_law : str
+        ``model.transverse_law``: "linear" (F_cx = -c_x x) or "exact" (F_cx = -P_x(x), §4).
+    transverse_states : tuple of CableState or None
+        Per subconductor, the statics whose exact P_x(x) acts on it
+        (:func:`reference.cable.transverse_load_and_slope`); None for the linear law.  Engines
+        branch on this, like on ``cable_tables``.
     cable_poly : numpy.ndarray, shape (n, 3)
         (a1, a2, a3) of P_z(w) = a1 w + a2 w^2 + a3 w^3 [N/m, N/m^2, N/m^3], the least-squares
         cubic of the exact law of the statics in use (parabola, or catenary).
@@ -169,6 +176,8 @@ class LumpedSystem:
     weight: np.ndarray
     gravity: float
     transverse_stiffness: np.ndarray
+    transverse_law: str
+    transverse_states: tuple | None
     cable_poly: np.ndarray
     cable_law: str
     cable_tables: tuple | None
@@ -199,6 +208,20 @@ class LumpedSystem:
         q = np.asarray(q)
         return (self.nominal_x + q[..., : self.n],
                 self.nominal_z + self.z_shift + q[..., self.n:])
+
+
+def transverse_constants(system) -> tuple[np.ndarray, float, np.ndarray, np.ndarray] | None:
+    """(q [N/m], L [m], H [N], EA [N]) of every exact transverse law, or None for the linear one.
+
+    ``system`` is a :class:`LumpedSystem` or a frame's :class:`reference.frame_system.CableSet`
+    (both carry ``transverse_states``); the arguments after u of
+    :func:`reference.cable.transverse_load_and_slope`.
+    """
+    states = system.transverse_states
+    if states is None:
+        return None
+    return (np.array([c.weight_per_length for c in states]), float(states[0].span),
+            np.array([c.tension for c in states]), np.array([c.axial_stiffness for c in states]))
 
 
 def nominal_geometry(bundle: str, spacing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -389,6 +412,8 @@ def _lump(scene: Scene) -> LumpedSystem:
         scene=scene, n=n, nominal_x=nominal_x, nominal_z=nominal_z, z_shift=z_shift,
         shed_index=int(shed), mass=mass, weight=mass * g, gravity=g,
         transverse_stiffness=np.array([cable.transverse_stiffness(span, s.tension) for s in state]),
+        transverse_law=scene["model.transverse_law"],
+        transverse_states=tuple(state) if scene["model.transverse_law"] == "exact" else None,
         cable_poly=np.array([fits[id(s)] for s in state]), cable_law=law, cable_tables=tables,
         structural_damping=d1, aero_damping=d2, members=members, rest_length=rest,
         spacer_stiffness=e_s * a_s / ls, spacer_cubic=e_s * a_s / (3 * ls * dl0**2),

@@ -38,6 +38,9 @@ of the parabolic statics (the upper end is a hard rule of docs/model.md §2)."""
 CABLE_LAWS = ("polynomial", "exact", "catenary")
 CABLE_DAMPINGS = ("paper", "modal")
 SPACER_DAMPING_MODULI = ("secant", "youngs")
+TRANSVERSE_LAWS = ("linear", "exact")
+"""``model.transverse_law``: docs/model.md §4's linearised c_x = 4H/L (default), or the exact
+P_x(u) it linearises (lumped formulation only)."""
 FIT_RANGE_NAMES = ("auto", "delta-f")
 """Named values of ``model.fit_half_range``: max(1 m, 2 Delta f) (default), or Delta f itself."""
 FORMULATIONS = ("lumped", "span")
@@ -222,6 +225,9 @@ PARAMETERS: tuple[Parameter, ...] = (
        "or E_s (alternative reading)",
        f"must be one of {', '.join(SPACER_DAMPING_MODULI)}",
        lambda v: v in SPACER_DAMPING_MODULI, str),
+    _p("model.transverse_law", "linear", "", "transverse cable spring: linear c_x = 4H/L "
+       "(docs/model.md §4 [choice]) or exact, the law it linearises (lumped formulation)",
+       f"must be one of {', '.join(TRANSVERSE_LAWS)}", lambda v: v in TRANSVERSE_LAWS, str),
     # The span formulation (docs/model.md §13): a chain of links per subconductor.
     _p("model.formulation", "lumped", "", "lumped masses (docs/model.md §2-7) or chains along the "
        "span (docs/model.md §13)", f"must be one of {', '.join(FORMULATIONS)}",

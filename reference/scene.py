@@ -234,6 +234,11 @@ class Scene:
                 f"spacer.length = {v['spacer.length']:g} m")
         self._check_span_relations(v)
         self._check_section_relations(v)
+        if v["model.transverse_law"] == "exact" and v["model.formulation"] == "span":
+            raise SceneError(
+                "model.transverse_law = 'exact': needs model.formulation = 'lumped', not 'span' "
+                "(the span's chain has its own transverse stiffness from its geometry, so the key "
+                "applies to the lumped formulation, docs/model.md §4)")
         if v["shedding.mode"] == "propagating" and v["model.formulation"] != "span":
             raise SceneError(
                 f"shedding.mode = 'propagating': needs model.formulation = 'span', not "
