@@ -21,7 +21,8 @@ import numpy as np
 
 from comparison.sweep import scene_from_dict
 from reference.lumping import LumpedSystem, lump
-from reference.ode import Equations, cable_vertical_law, member_kinematics, spacer_law
+from reference.ode import (Equations, cable_transverse_law, cable_vertical_law, member_kinematics,
+                           spacer_law)
 from reference.result import Trajectory
 from reference.sampling import IMPACT_WINDOW_S
 
@@ -96,7 +97,7 @@ def twin_member_force_split(system: LumpedSystem, q: np.ndarray, v: np.ndarray) 
     e = np.array([ex[0], ez[0]])
     load, _ = cable_vertical_law(system, q[2:])
     viscous = system.structural_damping + system.aero_damping * np.abs(v.reshape(2, 2))
-    cable = np.stack([-system.transverse_stiffness * q[:2], -load]) - viscous * v.reshape(2, 2)
+    cable = np.stack([-cable_transverse_law(system, q[:2])[0], -load]) - viscous * v.reshape(2, 2)
     m1, m2 = system.mass
     reduced = m1 * m2 / (m1 + m2)
     relative = np.array([v[1] - v[0], v[3] - v[2]])

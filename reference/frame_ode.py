@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from reference.frame_system import CableSet, FrameSystem, rotation
-from reference.ode import cable_vertical_law
+from reference.ode import cable_transverse_law, cable_vertical_law, transverse_potential
 
 _S = np.array([[0.0, 1.0], [-1.0, 0.0]])
 """R'(a) = R(a) S in (x, z-down) components."""
@@ -109,14 +109,15 @@ def hinge_torque(system: FrameSystem, q: np.ndarray, u: np.ndarray) -> np.ndarra
 def cable_forces(system: FrameSystem, cables: CableSet, r: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Cable tie forces on the subconductors [N], without their own weight; (..., n, 2).
 
-    F_x = -c_x w_x - d_1 v_x - d_2 v_x |v_x|,  F_z = -P_z(w_z) - d_1 v_z - d_2 v_z |v_z|, with
-    w the displacement from the cable's own equilibrium (docs/model.md §3, §4, §6).
+    F_x = -P_x(w_x) - d_1 v_x - d_2 v_x |v_x|,  F_z = -P_z(w_z) - d_1 v_z - d_2 v_z |v_z|, with
+    w the displacement from the cable's own equilibrium and P_x = c_x w_x or the exact law
+    (docs/model.md §3, §4, §6).
     """
     wx = r[..., 0] - system.nominal_x
     wz = r[..., 1] - (system.nominal_z + cables.z_shift)
     load, _ = cable_vertical_law(cables, wz)
     d1, d2 = cables.structural_damping, cables.aero_damping
-    fx = -cables.transverse_stiffness * wx - d1 * v[..., 0] - d2 * v[..., 0] * np.abs(v[..., 0])
+    fx = -cable_transverse_law(cables, wx)[0] - d1 * v[..., 0] - d2 * v[..., 0] * np.abs(v[..., 0])
     fz = -load - d1 * v[..., 1] - d2 * v[..., 1] * np.abs(v[..., 1])
     return np.stack([fx, fz], axis=-1)
 
@@ -210,8 +211,9 @@ def mechanical_energy(system: FrameSystem, q: np.ndarray, u: np.ndarray,
                       cables: CableSet | None = None) -> np.ndarray:
     """Kinetic plus potential energy [J] (cubic cable law); conserved with every damping zero.
 
-    The potential of the cable ties is 1/2 c_x w_x^2 + a1 w^2/2 + a2 w^3/3 + a3 w^4/4 (their
-    own weight dropped, as in the forces), the weights of frame and arms -m g z (z down), the
+    The potential of the cable ties is 1/2 c_x w_x^2 (or the exact transverse law's,
+    :func:`reference.ode.transverse_potential`) + a1 w^2/2 + a2 w^3/3 + a3 w^4/4 (their own
+    weight dropped, as in the forces), the weights of frame and arms -m g z (z down), the
     hinges 1/2 K_theta psi^2 + 1/2 K_stop max(|psi| - psi_b, 0)^2.
     """
     cables = system.cables if cables is None else cables
@@ -223,7 +225,7 @@ def mechanical_energy(system: FrameSystem, q: np.ndarray, u: np.ndarray,
     wx = r[..., 0] - system.nominal_x
     wz = r[..., 1] - (system.nominal_z + cables.z_shift)
     a1, a2, a3 = cables.cable_poly.T
-    cable = np.sum(0.5 * cables.transverse_stiffness * wx**2
+    cable = np.sum(transverse_potential(cables, wx)
                    + a1 * wz**2 / 2 + a2 * wz**3 / 3 + a3 * wz**4 / 4, axis=-1)
     arm_z = system.centre[1] + q[..., None, 1] + h[..., 1] + (a / 2) * e[..., 1]
     gravity = -g * (system.frame_mass * (system.centre[1] + q[..., 1])

@@ -10,7 +10,8 @@ do not couple with each other, so M is an "arrow",
 
 and ``(A - B D^-1 B^T) u'_frame = f_frame - B D^-1 f_arms`` (3 x 3, Cramer's rule), then
 ``u'_arm i = (f_arm i - B_i . u'_frame) / D_i``.  The tests hold it equal to the array form
-on random states of every bundle, both hinge branches and both cable laws.
+on random states of every bundle, both hinge branches, both cable laws and both transverse
+laws.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ import math
 
 import numpy as np
 
+from reference import cable
 from reference.frame_system import CableSet, FrameSystem
+from reference.lumping import transverse_constants
 from reference.scalar_rhs import cable_load
 
 
@@ -44,6 +47,7 @@ class FrameRhs:
         self.anchor_z = (s.nominal_z + cables.z_shift).tolist()
         self.mass = cables.mass.tolist()
         self.cx = cables.transverse_stiffness.tolist()
+        self.transverse = transverse_constants(cables)
         self.d1 = cables.structural_damping.tolist()
         self.d2 = cables.aero_damping.tolist()
         self.poly = cables.cable_poly.tolist()
@@ -54,6 +58,14 @@ class FrameRhs:
         self.k_hinge, self.k_stop = float(s.hinge_stiffness), float(s.stop_stiffness)
         self.block, self.c_hinge = float(s.block_angle), float(s.hinge_damping)
         self.total = self.m_frame + self.n * self.m_arm + sum(self.mass)
+
+    def _transverse(self, i: int, wx: float) -> float:
+        """Transverse cable load P_x(wx) [N] of subconductor i: c_x wx, or the exact law (§4)
+        through the array form's root solve (:func:`reference.cable.transverse_load_and_slope`)."""
+        if self.transverse is None:
+            return self.cx[i] * wx
+        q, span, tension, ea = self.transverse
+        return cable.transverse_load_and_slope(wx, q[i], span, tension[i], ea[i])[0]
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """(u, u') at state y [m, rad, m/s, rad/s]; t [s] is unused (autonomous)."""
@@ -84,7 +96,7 @@ class FrameRhs:
             vz = uzc + uphi * dhz + a * ub * dez
             load, _ = cable_load(self.poly, self.tables, i, rz - self.anchor_z[i])
             d1, d2, m = self.d1[i], self.d2[i], self.mass[i]
-            fx = -self.cx[i] * (rx - self.anchor_x[i]) - d1 * vx - d2 * vx * abs(vx)
+            fx = -self._transverse(i, rx - self.anchor_x[i]) - d1 * vx - d2 * vx * abs(vx)
             fz = -load - d1 * vz - d2 * vz * abs(vz)
             psi, rate = beta - phi, ub - uphi
             past = abs(psi) - self.block

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reference.lumping import LumpedSystem
+from reference import cable
+from reference.lumping import LumpedSystem, transverse_constants
 from reference.scalar_rhs import ScalarRhs
 
 
@@ -85,6 +86,40 @@ def spacer_force(system: LumpedSystem, dl: np.ndarray, inner: np.ndarray | None 
         inner = np.abs(dl) < system.critical_elongation
     return np.where(inner, system.spacer_cubic * dl * dl * dl,
                     np.sign(dl) * system.spacer_offset + system.spacer_stiffness * dl)
+
+
+def cable_transverse_law(system, x):
+    """Transverse point load P_x(x) and its slope for every cable (docs/model.md §4).
+
+    Parameters
+    ----------
+    system : LumpedSystem or CableSet
+    x : numpy.ndarray, shape (..., n)
+        Transverse displacements x_i [m].
+
+    Returns
+    -------
+    load, slope : numpy.ndarray, shape (..., n)
+        P_x [N] and dP_x/dx [N/m]: c_x x and c_x for the linear law, the exact law of
+        :func:`reference.cable.transverse_load_and_slope` otherwise.
+    """
+    x = np.asarray(x, dtype=float)
+    constants = transverse_constants(system)
+    if constants is None:
+        c_x = system.transverse_stiffness
+        return c_x * x, np.broadcast_to(c_x, x.shape)
+    return cable.transverse_load_and_slope(x, *constants)
+
+
+def transverse_potential(system, x):
+    """Potential of the transverse cable springs [J], per cable, shape of ``x`` (..., n).
+
+    1/2 c_x x^2, or :func:`reference.cable.transverse_energy` for the exact law.
+    """
+    constants = transverse_constants(system)
+    if constants is None:
+        return 0.5 * system.transverse_stiffness * x**2
+    return cable.transverse_energy(x, *constants)
 
 
 def cable_vertical_law(system: LumpedSystem, w):
@@ -177,7 +212,7 @@ def nodal_forces(eq: Equations, q, v) -> np.ndarray:
     f = spacer_force(s, dl) + s.spacer_damping * rate
     load = cable_vertical_law(s, q[n:])[0] if eq.tables is None else tabulated_load(eq, q[n:])
     spacer = (np.concatenate([f * ex, f * ez]).reshape(2, -1) @ eq.incidence).ravel()
-    elastic = np.concatenate([s.transverse_stiffness * q[:n], load])
+    elastic = np.concatenate([cable_transverse_law(s, q[:n])[0], load])
     return spacer - elastic - (eq.viscous + eq.aero * np.abs(v)) * v
 
 
@@ -230,7 +265,7 @@ def force_jacobians(eq: Equations, q: np.ndarray, v: np.ndarray) -> tuple[np.nda
             out[np.ix_(rows_j, rows_i)] += mat
             out[np.ix_(rows_j, rows_j)] -= mat
     _, slope = cable_vertical_law(s, q[n:])
-    kq[np.arange(n), np.arange(n)] -= s.transverse_stiffness
+    kq[np.arange(n), np.arange(n)] -= cable_transverse_law(s, q[:n])[1]
     kq[np.arange(n, 2 * n), np.arange(n, 2 * n)] -= slope
     damping = s.structural_damping + 2.0 * s.aero_damping * np.abs(v.reshape(2, n))
     kv[np.arange(2 * n), np.arange(2 * n)] -= damping.ravel()
@@ -253,14 +288,16 @@ def jacobian(t: float, y: np.ndarray, eq: Equations) -> np.ndarray:
 def mechanical_energy(eq: Equations, q, v):
     """Kinetic plus elastic energy [J] (polynomial cable law, gravity dropped); broadcasts.
 
-    With every damping constant zero this is conserved, which the tests use.
+    With every damping constant zero this is conserved, which the tests use.  The transverse
+    potential is 1/2 c_x x^2, or the closed form of :func:`reference.cable.transverse_energy`
+    for the exact law.
     """
     s = eq.system
     n = s.n
     x, z = q[..., :n], q[..., n:]
     kinetic = 0.5 * np.sum(np.tile(s.mass, 2) * v**2, axis=-1)
     a1, a2, a3 = s.cable_poly.T
-    cable_e = np.sum(0.5 * s.transverse_stiffness * x**2
+    cable_e = np.sum(transverse_potential(s, x)
                      + a1 * z**2 / 2 + a2 * z**3 / 3 + a3 * z**4 / 4, axis=-1)
     _, _, _, dl, _ = member_kinematics(eq, q, v)
     inner = np.abs(dl) < s.critical_elongation

@@ -9,7 +9,7 @@ The same arithmetic on Python floats takes 4-9 us and about 0.1 ms (measured on 
 project's machines).  :mod:`reference.ode` stays the definition, in array form for time
 stacks and for reading; this module repeats its arithmetic term for term, in the same order
 of operations, so both give the same numbers (the tests hold them equal on random states of
-every bundle, both spacer branches and both cable laws).
+every bundle, both spacer branches, both cable laws and both transverse laws).
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from reference.lumping import LumpedSystem
+from reference import cable
+from reference.lumping import LumpedSystem, transverse_constants
 
 
 def cable_load(cable_poly: list, tables, a: int, w: float) -> tuple[float, float]:
@@ -59,6 +60,7 @@ class ScalarRhs:
         self.rest_length = s.rest_length.tolist()
         self.reference_x, self.reference_z = reference[0].tolist(), reference[1].tolist()
         self.transverse_stiffness = s.transverse_stiffness.tolist()
+        self.transverse = transverse_constants(s)
         self.cable_poly = s.cable_poly.tolist()
         self.tables = tables
         # Per coordinate (x of every node, then z), as the array form tiles them.
@@ -86,6 +88,18 @@ class ScalarRhs:
                 tangent = self.stiffness
             yield i, j, ex, ez, length, dvx, dvz, spring + self.damping * rate, tangent
 
+    def _transverse(self, x: list) -> tuple[list, list]:
+        """Transverse loads P_x [N] and slopes [N/m] of every cable at displacements x [m].
+
+        The linear law on floats; the exact one through the same batched root solve as the
+        array form (:func:`reference.ode.cable_transverse_law`), one call for all cables.
+        """
+        if self.transverse is None:
+            c_x = self.transverse_stiffness
+            return [k * xa for k, xa in zip(c_x, x)], c_x
+        load, slope = cable.transverse_load_and_slope(np.array(x), *self.transverse)
+        return load.tolist(), slope.tolist()
+
     def _cable(self, a: int, w: float) -> tuple[float, float]:
         """Vertical cable load P_z(w) [N] and slope [N/m] of subconductor a."""
         return cable_load(self.cable_poly, self.tables, a, w)
@@ -102,7 +116,7 @@ class ScalarRhs:
             spacer[n + i] += fz
             spacer[j] -= fx
             spacer[n + j] -= fz
-        elastic = [k * xa for k, xa in zip(self.transverse_stiffness, x)]
+        elastic = self._transverse(x)[0]
         elastic += [self._cable(a, z[a])[0] for a in range(n)]
         velocity = state[2 * n:]
         acceleration = [(spacer[r] - elastic[r]
@@ -139,8 +153,9 @@ class ScalarRhs:
                         out[rows_i[a]][rows_i[b]] -= mat[a][b]
                         out[rows_j[a]][rows_i[b]] += mat[a][b]
                         out[rows_j[a]][rows_j[b]] -= mat[a][b]
+        transverse = self._transverse(x)[1]
         for a in range(n):
-            kq[a][a] -= self.transverse_stiffness[a]
+            kq[a][a] -= transverse[a]
             kq[n + a][n + a] -= self._cable(a, z[a])[1]
         velocity = state[n2:]
         for r in range(n2):
