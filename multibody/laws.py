@@ -16,13 +16,14 @@ Python floats, so that symbolic recording freezes them as constants.
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any, Callable, Sequence
 
 import exudyn as exu
 
-from reference.lumping import ExactCableTable, LumpedSystem
+from reference.lumping import CableState, ExactCableTable, LumpedSystem
 
 esym = exu.symbolic
 
@@ -52,11 +53,13 @@ def _plain_sign(v: float) -> float:
 
 
 PLAIN_MATH = SimpleNamespace(name="python", IfThenElse=lambda c, a, b: a if c else b, abs=abs,
-                             sign=_plain_sign, Real=float, piecewise=_plain_piecewise)
-"""Plain-Python stand-ins for the ``esym`` functions (eager IfThenElse, builtin abs)."""
+                             sign=_plain_sign, Real=float, piecewise=_plain_piecewise,
+                             pow=math.pow)
+"""Plain-Python stand-ins for the ``esym`` functions (eager IfThenElse, builtin abs, libm pow)."""
 
 SYMBOLIC_MATH = SimpleNamespace(name="symbolic", IfThenElse=esym.IfThenElse, abs=esym.abs,
-                                sign=esym.sign, Real=esym.Real, piecewise=_symbolic_piecewise)
+                                sign=esym.sign, Real=esym.Real, piecewise=_symbolic_piecewise,
+                                pow=esym.pow)
 """Exudyn's symbolic functions (``exudyn.symbolic``)."""
 
 
@@ -71,7 +74,11 @@ class CableLaw:
     Attributes
     ----------
     transverse_stiffness : float
-        c_x [N/m].
+        c_x [N/m], the linear transverse law.
+    transverse : tuple of float or None
+        ``(H [N], g [N], k [N/m^2], L [m])`` of the exact transverse law (docs/model.md §4): its
+        cubic in s = H + h is ``s^3 + (g - H - k u^2) s^2 - g H^2 = 0``, g = EA q^2 L^2/(24 H^2),
+        k = 2 EA/L^2, and P_x = 4 u s/L (:func:`transverse_cable_load`); None for c_x u.
     poly : tuple of float or None
         (a1, a2, a3) of the cubic fit [N/m, N/m^2, N/m^3]; None when ``table`` is used.
     table : tuple or None
@@ -86,6 +93,7 @@ class CableLaw:
     """
 
     transverse_stiffness: float
+    transverse: tuple[float, float, float, float] | None
     poly: tuple[float, float, float] | None
     table: tuple[tuple[float, ...], tuple[tuple[float, ...], ...]] | None
     weight: float
@@ -112,12 +120,22 @@ def _table_constants(table: ExactCableTable):
     return tuple(knots[1:-1]), pieces
 
 
+def _transverse_constants(state: CableState) -> tuple[float, float, float, float]:
+    # (H, g, k, L) of the exact transverse cubic, from the cable's statics (docs/model.md §4).
+    tension, span, ea = float(state.tension), float(state.span), float(state.axial_stiffness)
+    q = float(state.weight_per_length)
+    g = ea * q * q * span * span / (24.0 * tension * tension)
+    return tension, g, 2.0 * ea / (span * span), span
+
+
 def cable_law(system: LumpedSystem, i: int) -> CableLaw:
-    """Constants of cable tie ``i`` (0-based) taken from the lumped system."""
+    """Constants of cable tie ``i`` (0-based) from the lumped system (or a frame's CableSet)."""
     # Any tabulated law (exact, ...) comes as a table; only the cubic fit has coefficients.
     exact = system.cable_tables is not None
+    states = system.transverse_states
     return CableLaw(
         transverse_stiffness=float(system.transverse_stiffness[i]),
+        transverse=None if states is None else _transverse_constants(states[i]),
         poly=None if exact else tuple(float(a) for a in system.cable_poly[i]),
         table=_table_constants(system.cable_tables[i]) if exact else None,
         weight=float(system.weight[i]),
@@ -136,6 +154,40 @@ def spacer_law(system: LumpedSystem) -> SpacerLaw:
 # --------------------------------------------------------------------------------------------
 # The force laws, written once.
 # --------------------------------------------------------------------------------------------
+
+TRANSVERSE_NEWTON_STEPS = 5
+"""Newton steps of the exact transverse law from s = H (:func:`transverse_cable_load`): on the
+paper's cables 4 steps leave up to 2e-8 of s at |u| = 5 m (the bare cable), 5 reach round-off
+(tests/test_transverse_law.py)."""
+
+
+def transverse_cable_load(ops, law: CableLaw, u):
+    """P_x(u) [N] at transverse displacement u [m] (docs/model.md §4): linear, or exact.
+
+    The exact law by a fixed number of Newton steps, not a root formula, so that it is an
+    independent route from the reference engine's companion-matrix root
+    (:func:`reference.cable.transverse_load_and_slope`) and records as plain arithmetic in both
+    ``ops`` modes.  The steps solve the cubic divided by s^2,
+    ``G(s) = s + c2 - c0/s^2 = 0`` (c2 = g - H - k u^2, c0 = g H^2; the same positive root):
+
+    * G is increasing and concave for s > 0, so from s = H, below the root (h >= 0), Newton
+      climbs to it monotonically, without the overshoot the cubic itself shows at large u;
+    * the step ``s <- (3 c0 s^-2 - c2)/(1 + 2 c0 s^-3)`` uses s only twice (through ``pow``),
+      which keeps the symbolic expression tree to 2^steps copies of s (the cubic's own Newton
+      step uses it four to five times, 4^5 ~ 1000 copies).
+
+    At u = 0 every step returns s = H up to round-off and P = 0 exactly; P is odd in u.
+    """
+    if law.transverse is None:           # a Python-level choice made at build time, not on u
+        return law.transverse_stiffness * u
+    tension, g, k, span = law.transverse
+    c2 = g - tension - k * u * u
+    c0 = g * tension * tension
+    s = tension
+    for _ in range(TRANSVERSE_NEWTON_STEPS):
+        s = (3.0 * c0 * ops.pow(s, -2.0) - c2) / (1.0 + 2.0 * c0 * ops.pow(s, -3.0))
+    return 4.0 * u * s / span
+
 
 def vertical_cable_load(ops, law: CableLaw, w):
     """P_z(w) [N], down positive, at mid-span displacement w [m], down positive (docs/model.md §3).
@@ -160,7 +212,8 @@ def cable_tie_force(ops, law: CableLaw, displacement, velocity):
     Exudyn applies the returned vector f as **-f on the node** (marker 1), so f is the
     restoring force with the sign flipped.  In the Exudyn frame (y up):
 
-    * x: f_x = c_x u_x + d_1 v_x + d_2 v_x|v_x|;
+    * x: f_x = P_x(u_x) + d_1 v_x + d_2 v_x|v_x|, P_x = c_x u_x or the exact law
+      (:func:`transverse_cable_load`);
     * y: the physical vertical displacement is w = -u_y (down positive), the cable pushes up
       with P_z(w) + m g (docs/model.md §3: F_cz = -P_z(z) - m g, z down), i.e. the node gets
       +(P_z(w) + m g) in y, so f_y = -(P_z(w) + m g) + d_1 v_y + d_2 v_y|v_y|.  The m g
@@ -182,7 +235,7 @@ def cable_tie_force(ops, law: CableLaw, displacement, velocity):
     ux, uy = displacement[0], displacement[1]
     vx, vy = velocity[0], velocity[1]
     d1, d2 = law.structural_damping, law.aero_damping
-    fx = law.transverse_stiffness * ux + d1 * vx + d2 * vx * ops.abs(vx)
+    fx = transverse_cable_load(ops, law, ux) + d1 * vx + d2 * vx * ops.abs(vx)
     fy = -(vertical_cable_load(ops, law, -uy) + law.weight) + d1 * vy + d2 * vy * ops.abs(vy)
     return [fx, fy, ops.Real(0.0)]
 
