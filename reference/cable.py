@@ -11,6 +11,8 @@ mid-span displacement w [m].
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 FIT_POINTS = 81
@@ -216,6 +218,42 @@ def transverse_load_and_slope(u, q, span: float, tension, ea):
     if np.ndim(load):
         return load, slope
     return float(load), float(slope)
+
+
+def _largest_cubic_root_float(c2: float, c0: float) -> float:
+    """The one positive root of ``s^3 + c2 s^2 - c0 = 0`` (c0 > 0), on plain floats.
+
+    Closed form for the right-hand sides' single states, where the batched companion-matrix
+    solve of :func:`_transverse_root` costs ~100 numpy-call microseconds: s = t - c2/3 with t the
+    largest root of the depressed cubic ``t^3 + p t + r`` (p = -c2^2/3 <= 0), by Cardano's
+    formula when it has one real root (written without the cancellation of its two cube roots)
+    and by the trigonometric one when it has three.  It matches the companion-matrix root to
+    3e-15 relative on the paper's cables (tests/test_transverse_law.py).
+    """
+    p = -c2 * c2 / 3.0
+    r = 2.0 * c2**3 / 27.0 - c0
+    d = 0.25 * r * r + p**3 / 27.0
+    if d >= 0.0:
+        a = -math.copysign(math.cbrt(0.5 * abs(r) + math.sqrt(d)), r)
+        t = a - p / (3.0 * a)
+    else:  # three real roots (p < 0); the argument of acos is within [-1, 1] up to round-off
+        m = 2.0 * math.sqrt(-p / 3.0)
+        t = m * math.cos(math.acos(max(-1.0, min(1.0, 3.0 * r / (p * m)))) / 3.0)
+    return t - c2 / 3.0
+
+
+def transverse_load_and_slope_float(u: float, q: float, span: float, tension: float,
+                                    ea: float) -> tuple[float, float]:
+    """:func:`transverse_load_and_slope` for one cable on plain floats [N, N/m].
+
+    The same terms in the same order, with the root from :func:`_largest_cubic_root_float`:
+    the right-hand sides' path (:mod:`reference.scalar_rhs`, :mod:`reference.frame_scalar`).
+    """
+    g = ea * q**2 * span**2 / (24.0 * tension**2)
+    k = 2.0 * ea * u**2 / span**2
+    s = _largest_cubic_root_float(g - tension - k, g * tension**2)
+    ds_du = 4.0 * ea * u * s**2 / span**2 / (3.0 * s**2 + 2.0 * (g - tension - k) * s)
+    return 4.0 * u * s / span, 4.0 / span * (s + u * ds_du)
 
 
 def transverse_energy(u, q, span: float, tension, ea):

@@ -22,8 +22,7 @@ import numpy as np
 
 from reference import cable
 from reference.frame_system import CableSet, FrameSystem
-from reference.lumping import transverse_constants
-from reference.scalar_rhs import cable_load
+from reference.scalar_rhs import cable_load, transverse_floats
 
 
 class FrameRhs:
@@ -47,7 +46,7 @@ class FrameRhs:
         self.anchor_z = (s.nominal_z + cables.z_shift).tolist()
         self.mass = cables.mass.tolist()
         self.cx = cables.transverse_stiffness.tolist()
-        self.transverse = transverse_constants(cables)
+        self.transverse = transverse_floats(cables)
         self.d1 = cables.structural_damping.tolist()
         self.d2 = cables.aero_damping.tolist()
         self.poly = cables.cable_poly.tolist()
@@ -58,14 +57,6 @@ class FrameRhs:
         self.k_hinge, self.k_stop = float(s.hinge_stiffness), float(s.stop_stiffness)
         self.block, self.c_hinge = float(s.block_angle), float(s.hinge_damping)
         self.total = self.m_frame + self.n * self.m_arm + sum(self.mass)
-
-    def _transverse(self, i: int, wx: float) -> float:
-        """Transverse cable load P_x(wx) [N] of subconductor i: c_x wx, or the exact law (§4)
-        through the array form's root solve (:func:`reference.cable.transverse_load_and_slope`)."""
-        if self.transverse is None:
-            return self.cx[i] * wx
-        q, span, tension, ea = self.transverse
-        return cable.transverse_load_and_slope(wx, q[i], span, tension[i], ea[i])[0]
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """(u, u') at state y [m, rad, m/s, rad/s]; t [s] is unused (autonomous)."""
@@ -96,7 +87,10 @@ class FrameRhs:
             vz = uzc + uphi * dhz + a * ub * dez
             load, _ = cable_load(self.poly, self.tables, i, rz - self.anchor_z[i])
             d1, d2, m = self.d1[i], self.d2[i], self.mass[i]
-            fx = -self._transverse(i, rx - self.anchor_x[i]) - d1 * vx - d2 * vx * abs(vx)
+            wx = rx - self.anchor_x[i]
+            px = (self.cx[i] * wx if self.transverse is None
+                  else cable.transverse_load_and_slope_float(wx, *self.transverse[i])[0])
+            fx = -px - d1 * vx - d2 * vx * abs(vx)
             fz = -load - d1 * vz - d2 * vz * abs(vz)
             psi, rate = beta - phi, ub - uphi
             past = abs(psi) - self.block

@@ -40,6 +40,19 @@ def cable_load(cable_poly: list, tables, a: int, w: float) -> tuple[float, float
     return c0 + u * (c1 + u * (c2 + u * c3)), c1 + u * (2.0 * c2 + 3.0 * u * c3)
 
 
+def transverse_floats(system) -> list | None:
+    """Per subconductor the (q, L, H, EA) floats of its exact transverse law, None for the
+    linear one (:func:`reference.lumping.transverse_constants`, as the scalar paths take them).
+
+    ``system`` is a :class:`LumpedSystem` or a frame's CableSet.
+    """
+    constants = transverse_constants(system)
+    if constants is None:
+        return None
+    q, span, tension, ea = constants
+    return [(float(a), span, float(h), float(e)) for a, h, e in zip(q, tension, ea)]
+
+
 class ScalarRhs:
     """dy/dt and d(dy/dt)/dy of one lumped system for one state y = (x, z, v_x, v_z).
 
@@ -60,7 +73,7 @@ class ScalarRhs:
         self.rest_length = s.rest_length.tolist()
         self.reference_x, self.reference_z = reference[0].tolist(), reference[1].tolist()
         self.transverse_stiffness = s.transverse_stiffness.tolist()
-        self.transverse = transverse_constants(s)
+        self.transverse = transverse_floats(s)
         self.cable_poly = s.cable_poly.tolist()
         self.tables = tables
         # Per coordinate (x of every node, then z), as the array form tiles them.
@@ -91,14 +104,16 @@ class ScalarRhs:
     def _transverse(self, x: list) -> tuple[list, list]:
         """Transverse loads P_x [N] and slopes [N/m] of every cable at displacements x [m].
 
-        The linear law on floats; the exact one through the same batched root solve as the
-        array form (:func:`reference.ode.cable_transverse_law`), one call for all cables.
+        The linear law, or the exact one by its plain-float closed form
+        (:func:`reference.cable.transverse_load_and_slope_float`; the array form's
+        :func:`reference.ode.cable_transverse_law` takes the companion-matrix root, the same
+        to round-off).
         """
         if self.transverse is None:
             c_x = self.transverse_stiffness
             return [k * xa for k, xa in zip(c_x, x)], c_x
-        load, slope = cable.transverse_load_and_slope(np.array(x), *self.transverse)
-        return load.tolist(), slope.tolist()
+        pairs = [cable.transverse_load_and_slope_float(xa, *c) for xa, c in zip(x, self.transverse)]
+        return [p for p, _ in pairs], [k for _, k in pairs]
 
     def _cable(self, a: int, w: float) -> tuple[float, float]:
         """Vertical cable load P_z(w) [N] and slope [N/m] of subconductor a."""
