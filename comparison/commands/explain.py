@@ -11,6 +11,7 @@ from reference.conductors import line_label, tensions_in_rts
 from reference.frame_system import FrameSystem, build_frame
 from reference.lumping import LumpedSystem, lump
 from reference.lumping_summary import cubic_fit_error, damping_ratios
+from reference.ode import cable_transverse_law
 
 
 def register(sub) -> None:
@@ -36,6 +37,7 @@ def format_system(s: LumpedSystem) -> str:
            *_catenary_lines(s),
            f"  sag difference Delta f [m] {s.sag_difference:.4f};  fit half range R [m] "
            f"{s.fit_half_range:.4f};  cable law: {s.cable_law}",
+           _transverse_line(s),
            "  cubic fit's force error over [-Delta f, +Delta f] (max |fit - exact| / max |exact|): "
            + ", ".join(f"{name} {_percent(err)}" for name, err in cubic_fit_error(s).items()),
            "",
@@ -63,6 +65,18 @@ def format_system(s: LumpedSystem) -> str:
             f"initial state: z_{s.shed_index + 1} = +{s.sag_difference:.4f} m "
             "(the bare cable released from the iced position), all else zero"]
     return "\n".join(out)
+
+
+def _transverse_line(s: LumpedSystem) -> str:
+    # Which transverse law acts (docs/model.md §4); for the exact one, its slope at the static
+    # state (x = 0) next to c_x = 4H/L, which it must equal.
+    if s.transverse_states is None:
+        return "  transverse law: linear, F_cx = -c_x x (model.transverse_law = linear)"
+    _, slope = cable_transverse_law(s, np.zeros(s.n))
+    rows = {_state(s, i): (slope[i], s.transverse_stiffness[i]) for i in range(s.n)}
+    return ("  transverse law: exact P_x(x) (model.transverse_law = exact); its slope at the "
+            "static state [N/m]: " + ", ".join(f"{name} {k:.1f} (c_x {c:.1f})"
+                                              for name, (k, c) in rows.items()))
 
 
 def _catenary_lines(s: LumpedSystem) -> list[str]:
