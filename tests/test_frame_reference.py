@@ -150,9 +150,10 @@ def test_past_the_stop_the_hinge_stiffness_is_k_theta_plus_k_stop():
 
 
 @pytest.mark.parametrize("bundle", ["twin", "triple", "quad"])
-@pytest.mark.parametrize("law", ["polynomial", "exact"])
-def test_plain_float_rhs_equals_the_array_form(bundle, law):
-    f = frame(bundle, **{"model.cable_law": law})
+@pytest.mark.parametrize("law,transverse", [("polynomial", "linear"), ("exact", "linear"),
+                                            ("polynomial", "exact")])
+def test_plain_float_rhs_equals_the_array_form(bundle, law, transverse):
+    f = frame(bundle, **{"model.cable_law": law, "model.transverse_law": transverse})
     fast = FrameRhs(f, f.cables)
     rng = np.random.default_rng(7)
     branches = set()
@@ -165,9 +166,10 @@ def test_plain_float_rhs_equals_the_array_form(bundle, law):
     assert branches == {True, False}          # both hinge branches were reached
 
 
-def test_energy_is_conserved_with_every_damper_off_through_the_stop_impacts():
+@pytest.mark.parametrize("transverse", ["linear", "exact"])
+def test_energy_is_conserved_with_every_damper_off_through_the_stop_impacts(transverse):
     off = {"conductor.damping_ratio": 0.0, "conductor.drag_coefficient": 0.0,
-           "spacer.hinge_damping": 0.0, "ice.thickness": 0.03}
+           "spacer.hinge_damping": 0.0, "ice.thickness": 0.03, "model.transverse_law": transverse}
     f = frame(**off)
     # DOP853: its samples are integrated states (the LSODA path inserts one Hermite-interpolated
     # sample at the force peak, 1e-3 J off the energy), and undamped it takes big steps.

@@ -29,11 +29,12 @@ def _fd_jacobian(eq, y, rel=1e-7):
     return jac
 
 
-@pytest.mark.parametrize("bundle,law", [("twin", "polynomial"), ("triple", "polynomial"),
-                                        ("quad", "polynomial"), ("quad", "exact")])
+@pytest.mark.parametrize("bundle,law,transverse", [
+    ("twin", "polynomial", "linear"), ("triple", "polynomial", "linear"),
+    ("quad", "polynomial", "linear"), ("quad", "exact", "linear"), ("quad", "exact", "exact")])
 @pytest.mark.parametrize("scale", [3e-3, 3e-2])  # cubic branch only / members past the knee
-def test_analytic_jacobian_matches_finite_differences(bundle, law, scale):
-    s = lumped(bundle, 40, **{"model.cable_law": law})
+def test_analytic_jacobian_matches_finite_differences(bundle, law, transverse, scale):
+    s = lumped(bundle, 40, **{"model.cable_law": law, "model.transverse_law": transverse})
     eq = Equations(s)
     rng = np.random.default_rng(1)
     y = np.concatenate([s.q0, s.v0]) + rng.normal(size=2 * s.n_dof) * scale
@@ -42,9 +43,11 @@ def test_analytic_jacobian_matches_finite_differences(bundle, law, scale):
     assert np.max(np.abs(analytic - numeric)) <= 1e-6 * np.max(np.abs(analytic))
 
 
-@pytest.mark.parametrize("bundle", ["twin", "quad"])
-def test_energy_is_conserved_without_damping(bundle):
-    s = lump(preset(bundle).with_({"ice.thickness": 0.03, **UNDAMPED}))
+@pytest.mark.parametrize("bundle,transverse", [("twin", "linear"), ("quad", "linear"),
+                                               ("quad", "exact")])
+def test_energy_is_conserved_without_damping(bundle, transverse):
+    s = lump(preset(bundle).with_({"ice.thickness": 0.03, "model.transverse_law": transverse,
+                                   **UNDAMPED}))
     eq = Equations(s)
     drifts = []
     for rtol in (1e-7, 1e-10):

@@ -28,12 +28,13 @@ def _states(system, scale, count=8):
     return [base + rng.normal(size=base.size) * scale for _ in range(count)]
 
 
-@pytest.mark.parametrize("bundle,law", [("twin", "polynomial"), ("triple", "polynomial"),
-                                        ("quad", "polynomial"), ("twin", "exact"),
-                                        ("quad", "exact")])
+@pytest.mark.parametrize("bundle,law,transverse", [
+    ("twin", "polynomial", "linear"), ("triple", "polynomial", "linear"),
+    ("quad", "polynomial", "linear"), ("twin", "exact", "linear"), ("quad", "exact", "linear"),
+    ("twin", "polynomial", "exact"), ("triple", "exact", "exact"), ("quad", "polynomial", "exact")])
 @pytest.mark.parametrize("scale", [3e-3, 3e-2])  # cubic branch only / members past the knee
-def test_plain_float_path_equals_the_array_form(bundle, law, scale):
-    s = lumped(bundle, 40, **{"model.cable_law": law})
+def test_plain_float_path_equals_the_array_form(bundle, law, transverse, scale):
+    s = lumped(bundle, 40, **{"model.cable_law": law, "model.transverse_law": transverse})
     eq = Equations(s)
     branches = set()
     for y in _states(s, scale):
