@@ -12,10 +12,11 @@ members.  In Exudyn that is, in the order an Exudyn model script is written (and
    comes with it as a ``MarkerBodyMass`` + ``LoadMassProportional``.
 3. **one cable spring-damper per subconductor** (:func:`add_cable_ties`): an
    ``ObjectConnectorCartesianSpringDamper`` from the ground to the node.  A Cartesian
-   connector gives each direction its own law, which is what the cable needs: a linear
-   transverse spring c_x x, the nonlinear vertical law P_z(w) (cubic fit or exact table), and
-   the viscous d_1 v plus aerodynamic d_2 v|v| damping in both directions.  A user function
-   replaces the built-in linear law.
+   connector gives each direction its own law, which is what the cable needs: the transverse
+   spring (linear c_x x, or the exact P_x(x) of docs/model.md §4 by Newton steps), the
+   nonlinear vertical law P_z(w) (cubic fit or exact table), and the viscous d_1 v plus
+   aerodynamic d_2 v|v| damping in both directions.  A user function replaces the built-in
+   linear law.
 4. **one spring-damper per spacer member** (:func:`_add_spacer_members`): an
    ``ObjectConnectorSpringDamper`` between two nodes.  It acts along the line between them and
    hands the user function the elongation and its rate, which is exactly the spacer law of

@@ -64,7 +64,8 @@ def test_readings_change_one_key_each_from_the_default():
     keys = [next(iter(r.changes)) for r in READINGS[1:]]
     assert all(len(r.changes) == 1 for r in READINGS[1:])
     assert set(keys) == {"model.cable_law", "model.cable_damping", "model.modal_mass_fraction",
-                         "model.spacer_damping_modulus", "model.fit_half_range"}
+                         "model.spacer_damping_modulus", "model.fit_half_range",
+                         "model.transverse_law"}
     for r in READINGS[1:]:                          # every alternative differs from the default
         (key, value), = r.changes.items()
         assert preset("quad")[key] != value
@@ -102,7 +103,7 @@ TINY = ["--bundles", "quad,twin", "--thicknesses", "10,60", "--t-end", "1", "--n
 def test_readings_command_writes_everything_and_resumes(tmp_path, capsys):
     code, stdout, err = run_cli(capsys, "readings", "--out", str(tmp_path), "--workers", "2", *TINY)
     assert code == 0, stdout + err
-    assert f"{7 * 4} runs ({7 * 4} computed, 0 from the store)" in stdout
+    assert f"{8 * 4} runs ({8 * 4} computed, 0 from the store)" in stdout
     for name in ("readings.csv", "readings_runs.csv", "readings.png", "readings.md",
                  "readings.html"):
         assert (tmp_path / name).stat().st_size > 0, name
@@ -115,13 +116,13 @@ def test_readings_command_writes_everything_and_resumes(tmp_path, capsys):
     assert by[("3b", "docs/model.md")]["numbers"].startswith("0/2 (60 mm: twin ")
     assert by[("2a", "docs/model.md")]["verdict"] == "not evaluable"     # needs the triple
     with open(tmp_path / "readings_runs.csv") as f:
-        assert len(list(csv.DictReader(f))) == 28
+        assert len(list(csv.DictReader(f))) == 32
     summary = (tmp_path / "readings.md").read_text()
     assert "| # | paper | docs/model.md | cable law: exact |" in summary and "robust" in summary
     assert "![" in summary and "(readings.png)" in summary
 
     code, stdout, _ = run_cli(capsys, "readings", "--out", str(tmp_path), "--workers", "1", *TINY)
-    assert code == 0 and "(0 computed, 28 from the store)" in stdout
+    assert code == 0 and "(0 computed, 32 from the store)" in stdout
 
     # reproduce into the same directory, same reference runs: the report gains the section.
     code, stdout, err = run_cli(capsys, "reproduce", "--out", str(tmp_path), "--workers", "1",

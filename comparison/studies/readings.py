@@ -80,6 +80,9 @@ READINGS: tuple[Reading, ...] = (
     Reading("fit range: ±Δf", {"model.fit_half_range": "delta-f"},
             "the cubic fitted on [−Δf, +Δf], the range the shedding cable moves, instead of "
             "max(1 m, 2Δf) (§3)"),
+    Reading("transverse law: exact", {"model.transverse_law": "exact"},
+            "the exact transverse point-load law P_x(x) instead of its linearisation "
+            "c_x = 4H/L (§4)"),
 )
 """docs/model.md's reading first, then each alternative of §14 and §2-§5 on its own."""
 
