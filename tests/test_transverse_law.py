@@ -6,6 +6,8 @@ and quadrature, the multibody engine's Newton steps against the closed form, the
 runs against each other, and the default (linear) law against its own arithmetic, bit for bit.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.integrate import quad as integrate
@@ -21,7 +23,9 @@ from reference.ode import Equations, cable_transverse_law, mechanical_energy
 from reference.scene import SceneError, preset
 from reference.solve import solve
 
-from conftest import lumped
+from conftest import lumped, run_cli
+
+ROOT = Path(__file__).resolve().parents[1]
 
 EXACT = {"model.transverse_law": "exact"}
 UNDAMPED = {"conductor.damping_ratio": 0.0, "spacer.damping_ratio": 0.0,
@@ -214,3 +218,34 @@ def test_energy_is_conserved_without_damping_under_the_exact_law(bundle):
     linear = lump(preset(bundle).with_({"ice.thickness": 0.03, **UNDAMPED}))
     wrong = mechanical_energy(Equations(linear), tr.coordinates, tr.velocities)
     assert np.max(np.abs(wrong / wrong[0] - 1.0)) > 1e-6
+
+
+def test_explain_names_the_transverse_law(capsys):
+    code, out, _ = run_cli(capsys, "explain", "--bundle", "quad", "--ice-mm", "30")
+    assert code == 0 and "transverse law: linear, F_cx = -c_x x" in out
+    code, out, _ = run_cli(capsys, "explain", "--bundle", "quad", "--ice-mm", "30",
+                           "--set", "model.transverse_law=exact")
+    s = lumped("quad", 30)
+    iced, bare = (4 * st.tension / st.span for st in (s.iced, s.bare))
+    assert code == 0 and "transverse law: exact P_x(x)" in out
+    assert f"iced {iced:.1f} (c_x {iced:.1f}), bare {bare:.1f} (c_x {bare:.1f})" in out
+
+
+def test_the_numbers_docs_model_md_states_for_the_exact_law():
+    text = (ROOT / "docs" / "model.md").read_text(encoding="utf-8")
+    s = lumped("quad", 30)
+    excess = {(name, u): 100 * (_law(state, u)[0] / (4 * state.tension / state.span * u) - 1)
+              for name, state in (("iced", s.iced), ("bare", s.bare)) for u in (0.3, 0.8)}
+    assert [round(excess[k], 3) for k in (("iced", 0.3), ("bare", 0.3))] == [0.061, 0.087]
+    assert [round(excess[k], 2) for k in (("iced", 0.8), ("bare", 0.8))] == [0.43, 0.62]
+    assert "0.061 % on the iced cables\nand 0.087 % on the bare one (0.43 % and 0.62 % at 0.8 m" in text
+    # The runs: 60 s of the reference engine's default, as simulate --json reports them.
+    rotation = {}
+    for law in ("linear", "exact"):
+        out = run(preset("quad").with_({"ice.thickness": 0.03, "model.transverse_law": law}),
+                  MethodSpec("reference", "LSODA", {}))
+        rotation[law] = (round(out.metrics["max_rotation_deg"], 3),
+                         round(out.metrics["static_rotation_deg"], 3),
+                         round(out.metrics["max_spacer_force_N"], 2))
+    assert rotation == {"linear": (51.636, 42.528, 2822.65), "exact": (51.63, 42.522, 2822.65)}
+    assert "51.630° against\n51.636°, static 42.522° against 42.528°" in text
