@@ -239,10 +239,12 @@ def test_exact_cable_table_matches_root_solve(uf):
             assert load == pytest.approx(exact, rel=1e-6)
 
 
-@pytest.mark.parametrize("law", ["polynomial", "exact"])
-def test_symbolic_and_python_user_functions_give_identical_histories(law):
-    # Same operations in the same order: the histories agree bit for bit.
-    system = quad30(**{"model.cable_law": law})
+@pytest.mark.parametrize("law,transverse", [("polynomial", "linear"), ("exact", "linear"),
+                                            ("polynomial", "exact")])
+def test_symbolic_and_python_user_functions_give_identical_histories(law, transverse):
+    # Same operations in the same order (libm's pow in both for the exact transverse law's
+    # Newton steps): the histories agree bit for bit.
+    system = quad30(**{"model.cable_law": law, "model.transverse_law": transverse})
     sym = solve(system, "DOPRI5", t_end=0.5)
     py = solve(system, "DOPRI5", t_end=0.5, uf="python")
     assert sym.status is Status.SUCCESS and py.status is Status.SUCCESS
