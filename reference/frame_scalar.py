@@ -10,7 +10,8 @@ do not couple with each other, so M is an "arrow",
 
 and ``(A - B D^-1 B^T) u'_frame = f_frame - B D^-1 f_arms`` (3 x 3, Cramer's rule), then
 ``u'_arm i = (f_arm i - B_i . u'_frame) / D_i``.  The tests hold it equal to the array form
-on random states of every bundle, both hinge branches and both cable laws.
+on random states of every bundle, both hinge branches, both cable laws and both transverse
+laws.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ import math
 
 import numpy as np
 
+from reference import cable
 from reference.frame_system import CableSet, FrameSystem
-from reference.scalar_rhs import cable_load
+from reference.scalar_rhs import cable_load, transverse_floats
 
 
 class FrameRhs:
@@ -44,6 +46,7 @@ class FrameRhs:
         self.anchor_z = (s.nominal_z + cables.z_shift).tolist()
         self.mass = cables.mass.tolist()
         self.cx = cables.transverse_stiffness.tolist()
+        self.transverse = transverse_floats(cables)
         self.d1 = cables.structural_damping.tolist()
         self.d2 = cables.aero_damping.tolist()
         self.poly = cables.cable_poly.tolist()
@@ -84,7 +87,10 @@ class FrameRhs:
             vz = uzc + uphi * dhz + a * ub * dez
             load, _ = cable_load(self.poly, self.tables, i, rz - self.anchor_z[i])
             d1, d2, m = self.d1[i], self.d2[i], self.mass[i]
-            fx = -self.cx[i] * (rx - self.anchor_x[i]) - d1 * vx - d2 * vx * abs(vx)
+            wx = rx - self.anchor_x[i]
+            px = (self.cx[i] * wx if self.transverse is None
+                  else cable.transverse_load_and_slope_float(wx, *self.transverse[i])[0])
+            fx = -px - d1 * vx - d2 * vx * abs(vx)
             fz = -load - d1 * vz - d2 * vz * abs(vz)
             psi, rate = beta - phi, ub - uphi
             past = abs(psi) - self.block

@@ -9,7 +9,7 @@ The same arithmetic on Python floats takes 4-9 us and about 0.1 ms (measured on 
 project's machines).  :mod:`reference.ode` stays the definition, in array form for time
 stacks and for reading; this module repeats its arithmetic term for term, in the same order
 of operations, so both give the same numbers (the tests hold them equal on random states of
-every bundle, both spacer branches and both cable laws).
+every bundle, both spacer branches, both cable laws and both transverse laws).
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from reference.lumping import LumpedSystem
+from reference import cable
+from reference.lumping import LumpedSystem, transverse_constants
 
 
 def cable_load(cable_poly: list, tables, a: int, w: float) -> tuple[float, float]:
@@ -37,6 +38,19 @@ def cable_load(cable_poly: list, tables, a: int, w: float) -> tuple[float, float
     c0, c1, c2, c3 = coefficients[k]
     u = w - knots[k]
     return c0 + u * (c1 + u * (c2 + u * c3)), c1 + u * (2.0 * c2 + 3.0 * u * c3)
+
+
+def transverse_floats(system) -> list | None:
+    """Per subconductor the (q, L, H, EA) floats of its exact transverse law, None for the
+    linear one (:func:`reference.lumping.transverse_constants`, as the scalar paths take them).
+
+    ``system`` is a :class:`LumpedSystem` or a frame's CableSet.
+    """
+    constants = transverse_constants(system)
+    if constants is None:
+        return None
+    q, span, tension, ea = constants
+    return [(float(a), span, float(h), float(e)) for a, h, e in zip(q, tension, ea)]
 
 
 class ScalarRhs:
@@ -59,6 +73,7 @@ class ScalarRhs:
         self.rest_length = s.rest_length.tolist()
         self.reference_x, self.reference_z = reference[0].tolist(), reference[1].tolist()
         self.transverse_stiffness = s.transverse_stiffness.tolist()
+        self.transverse = transverse_floats(s)
         self.cable_poly = s.cable_poly.tolist()
         self.tables = tables
         # Per coordinate (x of every node, then z), as the array form tiles them.
@@ -89,6 +104,20 @@ class ScalarRhs:
             spring, tangent = scale * spring, scale * tangent
             yield i, j, ex, ez, length, dvx, dvz, spring + self.damping * rate, tangent
 
+    def _transverse(self, x: list) -> tuple[list, list]:
+        """Transverse loads P_x [N] and slopes [N/m] of every cable at displacements x [m].
+
+        The linear law, or the exact one by its plain-float closed form
+        (:func:`reference.cable.transverse_load_and_slope_float`; the array form's
+        :func:`reference.ode.cable_transverse_law` takes the companion-matrix root, the same
+        to round-off).
+        """
+        if self.transverse is None:
+            c_x = self.transverse_stiffness
+            return [k * xa for k, xa in zip(c_x, x)], c_x
+        pairs = [cable.transverse_load_and_slope_float(xa, *c) for xa, c in zip(x, self.transverse)]
+        return [p for p, _ in pairs], [k for _, k in pairs]
+
     def _cable(self, a: int, w: float) -> tuple[float, float]:
         """Vertical cable load P_z(w) [N] and slope [N/m] of subconductor a."""
         return cable_load(self.cable_poly, self.tables, a, w)
@@ -105,7 +134,7 @@ class ScalarRhs:
             spacer[n + i] += fz
             spacer[j] -= fx
             spacer[n + j] -= fz
-        elastic = [k * xa for k, xa in zip(self.transverse_stiffness, x)]
+        elastic = self._transverse(x)[0]
         elastic += [self._cable(a, z[a])[0] for a in range(n)]
         velocity = state[2 * n:]
         acceleration = [(spacer[r] - elastic[r]
@@ -142,8 +171,9 @@ class ScalarRhs:
                         out[rows_i[a]][rows_i[b]] -= mat[a][b]
                         out[rows_j[a]][rows_i[b]] += mat[a][b]
                         out[rows_j[a]][rows_j[b]] -= mat[a][b]
+        transverse = self._transverse(x)[1]
         for a in range(n):
-            kq[a][a] -= self.transverse_stiffness[a]
+            kq[a][a] -= transverse[a]
             kq[n + a][n + a] -= self._cable(a, z[a])[1]
         velocity = state[n2:]
         for r in range(n2):

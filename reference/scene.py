@@ -260,6 +260,11 @@ class Scene:
     @staticmethod
     def _check_reading_relations(v: Mapping[str, Any]) -> None:
         """Alternative readings only where the model they amend is the one in use."""
+        if v["model.transverse_law"] == "exact" and v["model.formulation"] == "span":
+            raise SceneError(
+                "model.transverse_law = 'exact': needs model.formulation = 'lumped', not 'span' "
+                "(the span's chain has its own transverse stiffness from its geometry, so the key "
+                "applies to the lumped formulation, docs/model.md §4)")
         if v["spacer.diagonal_constants"] != "spacer-length" and v["spacer.model"] != "bars":
             raise SceneError(
                 f"spacer.diagonal_constants = {v['spacer.diagonal_constants']!r}: needs "

@@ -65,7 +65,8 @@ def test_readings_change_one_key_each_from_the_default():
     assert all(len(r.changes) == 1 for r in READINGS[1:])
     assert set(keys) == {"model.cable_law", "model.cable_damping", "model.modal_mass_fraction",
                          "model.spacer_damping_modulus", "model.fit_half_range",
-                         "model.ice_stiffness", "spacer.diagonal_constants"}
+                         "model.ice_stiffness", "spacer.diagonal_constants",
+                         "model.transverse_law"}
     for r in READINGS[1:]:                          # every alternative differs from the default
         (key, value), = r.changes.items()
         assert preset("quad")[key] != value

@@ -86,6 +86,9 @@ READINGS: tuple[Reading, ...] = (
     Reading("diagonals: own length", {"spacer.diagonal_constants": "member-length"},
             "the quad's diagonals with constants built with their own length √2 l_s instead of "
             "l_s (§5)"),
+    Reading("transverse law: exact", {"model.transverse_law": "exact"},
+            "the exact transverse point-load law P_x(x) instead of its linearisation "
+            "c_x = 4H/L (§4)"),
 )
 """docs/model.md's reading first, then each alternative of §14 and §2-§5 on its own."""
 
