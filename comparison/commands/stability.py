@@ -37,6 +37,11 @@ def register(sub) -> None:
     add_execution_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help="3 steps x 2 thicknesses, t_end 0.3 s (for tests)")
+    p.add_argument("--spacer-model", choices=("bars", "frame"), default="bars",
+                   help="bars (default): step x ice map; frame: step x stop stiffness map of the "
+                        "reference's fixed-step methods on the frame (docs/model.md §15)")
+    p.add_argument("--ice-mm", type=float, default=30.0,
+                   help="ice of the frame map [mm] (default 30)")
     p.set_defaults(func=main)
 
 
@@ -49,8 +54,10 @@ def main(args: argparse.Namespace) -> int:
     from comparison.studies.stability import (DEFAULT_ICE_MM, DEFAULT_STEPS, DEFAULT_T_END,
                                               run_stability)
 
-    check_positive_flags(args, ("t_end", "tol", "timeout"))
+    check_positive_flags(args, ("t_end", "tol", "timeout", "ice_mm"))
     check_workers(args)
+    if args.spacer_model == "frame":
+        return _frame_main(args)
     if args.quick:
         steps, ice, t_end = (1e-4, 3e-3, 1e-1), (20.0, 60.0), args.t_end or 0.3
     else:
@@ -71,4 +78,29 @@ def main(args: argparse.Namespace) -> int:
     print(render_markdown(blocks))
     print(f"wrote {out / 'stability.csv'}, {out / 'stability_runs.csv'}, "
           f"{out / f'stability_{args.bundle}.png'}, " + ", ".join(str(d) for d in documents))
+    return EXIT_OK
+
+
+def _frame_main(args: argparse.Namespace) -> int:
+    """The frame's map (:mod:`comparison.studies.frame_stability`): K_stop x step."""
+    from comparison.errors import ArgumentError
+    from comparison.output.document import render_markdown
+    from comparison.output.frame_stability_report import blocks, write_frame_stability
+    from comparison.studies.frame_stability import T_END_S, run_frame_stability
+
+    if args.bundle == "single":
+        raise ArgumentError("--bundle single: has no spacer, so no frame; use twin, triple or quad")
+    t_end = args.t_end or (0.2 if args.quick else T_END_S)
+    check_t_end(t_end)
+    out = Path(args.out)
+    prepare_outputs(out, out / "store")
+    extra = {"stop_factors": (1.0,), "methods": ("RK4",)} if args.quick else {}
+    with sweep_executor(args):
+        result = run_frame_stability(args.bundle, args.ice_mm, Store(out / "store"),
+                                     t_end=t_end, tol=args.tol, timeout=args.timeout,
+                                     workers=args.workers,
+                                     progress=False if args.no_progress else None, **extra)
+    written = write_frame_stability(result, out)
+    print(render_markdown(blocks(result)))
+    print("wrote " + ", ".join(str(w) for w in written))
     return EXIT_OK
