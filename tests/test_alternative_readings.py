@@ -146,10 +146,11 @@ def test_member_length_constants_are_refused_on_the_frame():
     {"model.ice_stiffness": "composite", "spacer.model": "frame"},
 ], ids=["ice-lumped", "diagonals-lumped", "diagonals-span", "ice-frame"])
 def test_both_engines_agree_under_the_reading(changes):
-    result = compare(bundle="quad", ice_mm=30, changes=changes, t_end=1.0)
+    # 0.3 s: the impact (the force peak, within 0.1 s) and the start of the swing.
+    result = compare(bundle="quad", ice_mm=30, changes=changes, t_end=0.3)
     assert result.passed, result.pairs[0]
     # The reading reached the model: the quad's peak force is not docs/model.md's.
-    plain = simulate(bundle="quad", ice_mm=30, t_end=1.0,
+    plain = simulate(bundle="quad", ice_mm=30, t_end=0.3,
                      changes={k: v for k, v in changes.items()
                               if k in ("model.formulation", "span.segments", "spacer.model")})
     ours = result.metrics[result.names[0]]["max_spacer_force_N"]

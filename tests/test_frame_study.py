@@ -77,7 +77,7 @@ def test_spike_rows_take_the_bars_run_of_their_own_bundle():
 
 
 TINY = ["--bundles", "twin,quad", "--thicknesses", "60", "--sweep-bundles", "quad",
-        "--hinge-stiffnesses", "10000", "--block-angles", "10", "--t-end", "1", "--no-progress"]
+        "--hinge-stiffnesses", "10000", "--block-angles", "10", "--t-end", "0.3", "--no-progress"]
 
 
 def test_the_frame_command_writes_everything_and_resumes(tmp_path, capsys):

@@ -130,9 +130,14 @@ def stop_scene(bundle: str, ice_mm: float, factor: float) -> Scene:
 
 
 def eigenvalue_track(scene: Scene, t_end: float, samples: int = 300) -> tuple[RunRecord, np.ndarray]:
-    """A tight reference run and the eigenvalues of the Jacobian at its samples (every one of the
-    impact span, ``samples`` spread over the rest), shape (k, 2 (n + 3)) [1/s]; row 0 is the
-    iced rest state the run starts from (no arm on its stop)."""
+    """A tight reference run and the eigenvalues of the Jacobian at ``samples`` of its samples in
+    the impact span and ``samples`` spread over the rest, shape (k, 2 (n + 3)) [1/s]; row 0 is
+    the iced rest state the run starts from (no arm on its stop).
+
+    Past the stop the hinge's stiffness is K_θ + K_stop whatever the angle, so any sample inside
+    a blocked interval (each lasts about a millisecond, several samples at 0.2 ms) gives the
+    stiff eigenvalues: the impact span need not be taken sample by sample.
+    """
     spec = MethodSpec("reference", "LSODA", {"rtol": 1e-10, "atol": 1e-12, "t_end": t_end})
     outcome = run(scene, spec)
     traj = outcome.trajectory
@@ -142,7 +147,9 @@ def eigenvalue_track(scene: Scene, t_end: float, samples: int = 300) -> tuple[Ru
     rhs = FrameRhs(system, system.cables)
     y = np.hstack([traj.extras["minimal_coordinates"], traj.extras["minimal_velocities"]])
     times = traj.times
-    pick = np.unique(np.concatenate([np.flatnonzero(times <= IMPACT_PEAK_END_S),
+    impact = np.flatnonzero(times <= IMPACT_PEAK_END_S)
+    impact = impact[::max(1, len(impact) // samples)]
+    pick = np.unique(np.concatenate([impact,
                                      np.linspace(0, len(times) - 1, samples).astype(int)]))
     eigenvalues = np.array([np.linalg.eigvals(_jacobian(rhs, y[k])) for k in pick])
     return record_from_outcome(outcome, ""), eigenvalues
