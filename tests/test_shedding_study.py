@@ -107,3 +107,12 @@ def test_reproduce_in_the_same_out_quotes_the_study(tmp_path, capsys):
         row = f"| {trend} | {support} | {verdict} | {numbers} |"
         assert row in report and row in shedding_md
     assert "(shedding.png)" in report
+
+
+def test_the_study_runs_each_engine_at_its_span_default():
+    from comparison.engines import ENGINES
+    from comparison.studies.shedding import default_spec
+    for engine in ("reference", "multibody"):
+        spec = default_spec(SheddingPlan(), engine)
+        assert spec.method == ENGINES[engine].default_for("span")
+    assert default_spec(SheddingPlan()).method == "Radau"   # not the lumped model's LSODA
