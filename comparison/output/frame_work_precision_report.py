@@ -42,6 +42,8 @@ def write_csv(result: FrameWorkPrecision, path: Path) -> None:
 def plot(result: FrameWorkPrecision, path: Path) -> None:
     """One panel per measure: relative error against CPU time, one line per method line; the
     reference's noise floor dashed, the engine bar dotted."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
     from comparison.output.plots.style import plt, save_figure, tight_layout
     from comparison.studies.frame_work_precision import ENGINE_BAR, MEASURES, ROTATION_BAR_DEG
 
@@ -66,6 +68,11 @@ def plot(result: FrameWorkPrecision, path: Path) -> None:
         ax.axhline(bar, color="tab:red", ls=":", lw=1.0, label="engine bar")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        # 1, 2, 5, 10 s on the time axis, not 2 x 10^0 ... overprinted.
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+        ax.xaxis.set_minor_formatter(FuncFormatter(
+            lambda value, _: f"{value:g}" if f"{value:.0e}"[0] in "25" else ""))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("CPU time per run [s]")
         ax.set_ylabel(f"relative error, {LABELS[measure]} [-]")
         ax.grid(alpha=0.3, which="both")
@@ -117,7 +124,8 @@ def blocks(result: FrameWorkPrecision) -> list[tuple]:
          "Relative error of the max rotation, the static rotation and the peak clamp force "
          "against CPU time per run; circles: reference (scipy, minimal coordinates), squares: "
          "Exudyn (rigid bodies and joints). Dashed: the reference's noise floor; dotted: the "
-         "engine bar"),
+         "engine bar. An error of zero (the same static equilibrium to round-off) is drawn at "
+         "1e-12"),
     ]
 
 
