@@ -20,7 +20,8 @@ FIGURE = "shedding.png"
 SUMMARY_FILE = "shedding_summary.json"
 """The fits and verdicts, read by the reproduction report (:func:`reproduction_section`)."""
 CAPTION = ("Left: jump at mid-span against the sag difference, single conductor, instant, per "
-           "support, with the least-squares lines. Right: jump of a propagating shed over the "
+           "support, with the least-squares lines (Δf of docs/model.md §2: the shedding span's "
+           "chain between fixed points, also in the section). Right: jump of a propagating shed over the "
            "instant one against the speed, per bundle and support (solid: from mid-span, "
            "dashed: from one end)")
 COLUMNS = ("part", "support", "bundle", "ice_mm", "speed_m_s", "start", "status",
@@ -31,6 +32,16 @@ COLUMNS = ("part", "support", "bundle", "ice_mm", "speed_m_s", "start", "status"
 
 def _speed(v: float) -> str:
     return "instant" if math.isinf(v) else f"{v:g}"
+
+
+def _number(value: float, spec: str) -> str:
+    """A table cell; NaN (a single conductor's rotation or spacer force) as ``—``."""
+    return "—" if math.isnan(value) else format(value, spec)
+
+
+def _ratios(values) -> str:
+    """``0.93/0.90``; a ratio that does not exist (no rotation, no spacer) as ``—``."""
+    return "/".join("—" if math.isnan(x) else f"{x:.2f}" for x in values) or "—"
 
 
 def write_csv(result: SheddingResult, path: Path) -> None:
@@ -107,10 +118,10 @@ def blocks(result: SheddingResult, *, level: int = 1) -> list[tuple]:
          [[v.trend, v.support, v.verdict, v.numbers] for v in result.verdicts]),
         ("h", level + 1, "How far instant shedding (and so the lumped model) misstates"),
         ("p", "instant / propagating from mid-span at the slowest and the fastest speed; above "
-              "1 the instant shed overstates."),
+              "1 the instant shed overstates (— : a single conductor has no bundle to rotate and "
+              "no spacer)."),
         ("table", ["support", "bundle", "jump", "rotation", "spacer force", "support tension"],
-         [[s, b, *("/".join(f"{x:.2f}" for x in row[k]) for k in row)]
-          for (s, b), row in result.overstatement.items()]),
+         [[s, b, *(_ratios(row[k]) for k in row)] for (s, b), row in result.overstatement.items()]),
     ]
     if result.cross_checks:
         out += [("h", level + 1, "Engine cross-check (jump at mid-span)"),
@@ -129,8 +140,9 @@ def blocks(result: SheddingResult, *, level: int = 1) -> list[tuple]:
                        "support [N]", "status"],
              [[p.part, p.support, p.bundle, f"{p.ice_mm:g}", _speed(p.speed), f"{p.start:g}",
                f"{p.metric('jump_at_reporting_station_m'):.3f}", f"{p.metric('max_jump_m'):.3f}",
-               f"{p.metric('jump_station'):.2f}", f"{p.metric('max_rotation_deg'):.1f}",
-               f"{p.metric('max_spacer_force_N'):.0f}", f"{p.metric('max_support_tension_N'):.0f}",
+               f"{p.metric('jump_station'):.2f}", _number(p.metric('max_rotation_deg'), ".1f"),
+               _number(p.metric('max_spacer_force_N'), ".0f"),
+               f"{p.metric('max_support_tension_N'):.0f}",
                p.record.status] for p in result.points])]
     return out
 
