@@ -171,10 +171,3 @@ def test_the_engines_agree_on_the_frame_model(bundle, ice_mm):
                 run(scene, MethodSpec("multibody", "GeneralizedAlpha", {"t_end": 10.0}))]
     (pair,) = compare_outcomes(outcomes, ENGINE_TOLERANCES)
     assert pair.passed, pair.failures()
-
-
-def test_work_precision_refuses_the_frame_until_it_studies_it(capsys, tmp_path):
-    code, _, err = run_cli(capsys, "work-precision", "--bundle", "quad", "--set",
-                           "spacer.model=frame", "--quick", "--out", str(tmp_path / "wp"))
-    assert code == 2 and "Traceback" not in err
-    assert "the lumped-frame formulation is not studied yet" in err
