@@ -56,7 +56,7 @@ def register(sub) -> None:
                    help=f"links per chain of the discretisation check (default {study.CHECK_SEGMENTS})")
     p.add_argument("--check-thicknesses",
                    help="ice thicknesses [mm] of the discretisation check (default 30; with "
-                        "--scenario the first of the grid)")
+                        "--scenario or --set the first of the grid)")
     p.add_argument("--span-t-end", type=float, default=study.SPAN_T_END_S,
                    help=f"end time of the span runs [s] (default {study.SPAN_T_END_S:g})")
     p.add_argument("--lumped-t-end", type=float,
