@@ -46,7 +46,11 @@ if hold:
         if Path(dst).suffix == "." + kind and Path(dst).parent == Path(os.environ["STORE"]):
             count[0] += 1
             if count[0] == int(n):
-                Path(os.environ["MARKER"]).write_text(str(src))
+                # Written whole, then renamed: the test waits for the marker to exist and then
+                # reads it, so it must never see it empty (a race seen once in CI).
+                marker = Path(os.environ["MARKER"])
+                marker.with_suffix(".part").write_text(str(src))
+                real_replace(marker.with_suffix(".part"), marker)
                 time.sleep(120)
         return real_replace(src, dst, *args, **kwargs)
     os.replace = replace
