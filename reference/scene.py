@@ -328,6 +328,11 @@ class Scene:
         changes = dict(changes or {})
         if bundle != self.bundle and "ice.shedding_subconductor" not in changes:
             values.pop("ice.shedding_subconductor")
+        # A shedding span at the old section's default (its middle span) follows a new span count
+        # to the new middle; one chosen elsewhere stays (docs/model.md §16).
+        if ("section.spans" in changes and "shedding.span" not in changes
+                and values["shedding.span"] == (values["section.spans"] + 1) // 2):
+            values.pop("shedding.span")
         new_name = changes.get("conductor.name")
         if isinstance(new_name, str) and conductors.find(new_name) is not conductors.find(
                 self["conductor.name"]):

@@ -6,16 +6,19 @@ Small chains (N = 8) and short runs; the §16 prototype check values are in
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from comparison.jump_metrics import span_jump_metrics
-from reference.scene import Scene, SceneError
+from reference.scene import Scene, SceneError, preset
 from reference.span_ode import SpanEquations, nodal_forces, support_reactions
 from reference.span_solve import solve_span
 from reference.span_system import build_span
+
+from conftest import run_cli
 
 SECTION = {"model.formulation": "span", "span.segments": 8, "section.spans": 3,
            "section.insulator_length": 3.0}
@@ -118,3 +121,19 @@ def test_engines_agree_on_a_section_with_a_wave():
 def test_bad_sections_are_scene_errors(changes, message):
     with pytest.raises(SceneError, match=message):
         Scene("quad", {"model.formulation": "span", **changes})
+
+
+def test_a_section_made_by_changing_a_preset_sheds_in_its_middle_span(capsys):
+    # The CLI's --set goes through Scene.with_: the default shedding span must follow the span
+    # count (it stayed at 1, an end span, when a preset's one span became three).
+    three = preset("quad").with_(SECTION)
+    assert three["shedding.span"] == 2
+    assert three.with_({"section.spans": 5})["shedding.span"] == 3        # the new middle
+    chosen = three.with_({"shedding.span": 1})
+    assert chosen.with_({"section.spans": 5})["shedding.span"] == 1       # a choice stays
+    code, out, err = run_cli(capsys, "simulate", "--bundle", "single", "--set",
+                             "model.formulation=span", "--set", "span.segments=8", "--set",
+                             "section.spans=3", "--set", "section.insulator_length=3",
+                             "--t-end", "0.05", "--json")
+    assert code == 0, err
+    assert json.loads(out)["shedding.span"] == 2
