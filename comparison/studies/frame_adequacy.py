@@ -33,6 +33,7 @@ from typing import Sequence
 
 from comparison.agreement import ADEQUACY_TOLERANCES, Tolerances
 from comparison.engines import ENGINES, MethodSpec
+from comparison.formulations import formulation_of
 from comparison.store import RunRecord, Store
 from comparison.studies.claims import Judgement, judge, metric_table
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
@@ -198,10 +199,12 @@ def coordinates(plan_: FramePlan) -> list[tuple]:
     return out
 
 
-def method_spec(plan_: FramePlan) -> MethodSpec:
-    """The reference engine's default method (the same in both spacer models' formulations)."""
+def method_spec(plan_: FramePlan, scene: Scene) -> MethodSpec:
+    """The reference engine's default method in the scene's formulation (lumped or lumped-frame:
+    asked per scene, as the shedding study learnt, not the engine's lumped default)."""
     settings = {} if plan_.t_end is None else {"t_end": plan_.t_end}
-    return MethodSpec("reference", ENGINES["reference"].default_method, settings)
+    return MethodSpec("reference", ENGINES["reference"].default_for(formulation_of(scene)),
+                      settings)
 
 
 def sufficiency(points: Sequence[Point], key: str, kind: str,
@@ -270,8 +273,8 @@ def run_frame_study(plan_: FramePlan, store: Store, *, workers: int | None = Non
     # One task per distinct scene: the sweep's bars run at 30 mm is the grid's own.
     keys = [_scene_key(s) for s in scenes]
     first = {key: scene for key, scene in zip(keys, scenes)}
-    sweep = run_sweep(plan(list(first.values()), [method_spec(plan_)]), store, workers=workers,
-                      progress=progress)
+    tasks = [task for scene in first.values() for task in plan([scene], [method_spec(plan_, scene)])]
+    sweep = run_sweep(tasks, store, workers=workers, progress=progress)
     by_key = dict(zip(first, sweep.records))
     points = tuple(Point(part, m, b, t, k, psi, by_key[key])
                    for (part, m, b, t, k, psi), key in zip(coords, keys))
