@@ -28,13 +28,20 @@ def _states(system, scale, count=8):
     return [base + rng.normal(size=base.size) * scale for _ in range(count)]
 
 
-@pytest.mark.parametrize("bundle,law,transverse", [
-    ("twin", "polynomial", "linear"), ("triple", "polynomial", "linear"),
-    ("quad", "polynomial", "linear"), ("twin", "exact", "linear"), ("quad", "exact", "linear"),
-    ("twin", "polynomial", "exact"), ("triple", "exact", "exact"), ("quad", "polynomial", "exact")])
+def _reading(law="polynomial", transverse="linear", **more):
+    return {"model.cable_law": law, "model.transverse_law": transverse, **more}
+
+
+@pytest.mark.parametrize("bundle,changes", [
+    ("twin", _reading()), ("triple", _reading()), ("quad", _reading()),
+    ("twin", _reading("exact")), ("quad", _reading("exact")),
+    ("twin", _reading(transverse="exact")), ("triple", _reading("exact", "exact")),
+    ("quad", _reading(transverse="exact")),
+    ("quad", _reading(**{"spacer.diagonal_constants": "member-length"})),
+    ("quad", _reading(**{"model.ice_stiffness": "composite"}))])
 @pytest.mark.parametrize("scale", [3e-3, 3e-2])  # cubic branch only / members past the knee
-def test_plain_float_path_equals_the_array_form(bundle, law, transverse, scale):
-    s = lumped(bundle, 40, **{"model.cable_law": law, "model.transverse_law": transverse})
+def test_plain_float_path_equals_the_array_form(bundle, changes, scale):
+    s = lumped(bundle, 40, **changes)
     eq = Equations(s)
     branches = set()
     for y in _states(s, scale):
@@ -48,17 +55,3 @@ def test_plain_float_path_equals_the_array_form(bundle, law, transverse, scale):
         branches.update((np.abs(elongation) < s.critical_elongation).tolist())
     # The states reach the spacer-law branch the scale is meant to reach.
     assert (True in branches) if scale < 1e-2 else (False in branches)
-
-
-@pytest.mark.parametrize("changes", [{"spacer.diagonal_constants": "member-length"},
-                                     {"model.ice_stiffness": "composite"}])
-def test_plain_float_path_equals_the_array_form_under_a_reading(changes):
-    s = lumped("quad", 40, **changes)
-    eq = Equations(s)
-    for y in _states(s, 3e-2):
-        expected = _array_rhs(eq, y)
-        np.testing.assert_allclose(rhs(0.0, y, eq), expected, rtol=0,
-                                   atol=1e-12 * np.max(np.abs(expected)))
-        expected_jac = _array_jacobian(eq, y)
-        np.testing.assert_allclose(jacobian(0.0, y, eq), expected_jac, rtol=0,
-                                   atol=1e-12 * np.max(np.abs(expected_jac)))
