@@ -35,6 +35,7 @@ from comparison.agreement import ADEQUACY_TOLERANCES, Tolerances
 from comparison.engines import ENGINES, MethodSpec
 from comparison.formulations import formulation_of
 from comparison.store import RunRecord, Store
+from comparison.studies.record_point import RecordPoint
 from comparison.studies.claims import Judgement, judge, metric_table
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
 from comparison.sweep import plan, run_sweep
@@ -84,7 +85,7 @@ class FramePlan:
 
 
 @dataclass(frozen=True)
-class Point:
+class Point(RecordPoint):
     """One run: its part ("grid" or "hinge"), scene coordinates, hinge (NaN: default) and record."""
 
     part: str
@@ -94,14 +95,6 @@ class Point:
     hinge_stiffness: float    # K_θ [N m/rad], NaN for the bars and the default hinge
     block_angle_deg: float    # ψ_b [deg], NaN likewise
     record: RunRecord
-
-    @property
-    def ok(self) -> bool:
-        return self.record.ok
-
-    def metric(self, key: str) -> float:
-        value = self.record.metrics.get(key, math.nan)
-        return math.nan if value is None else float(value)
 
     @property
     def reached_stop(self) -> bool:

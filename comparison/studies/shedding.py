@@ -36,6 +36,7 @@ import numpy as np
 
 from comparison.engines import ENGINES, MethodSpec
 from comparison.store import RunRecord, Store
+from comparison.studies.record_point import RecordPoint
 from comparison.sweep import plan, run_sweep
 from reference.scene import Scene
 
@@ -90,7 +91,7 @@ class SheddingPlan:
 
 
 @dataclass(frozen=True)
-class Point:
+class Point(RecordPoint):
     """One run of the study: its coordinates and the metrics it reports."""
 
     part: str          # "delta-f" or "wave"
@@ -100,14 +101,6 @@ class Point:
     speed: float       # INSTANT for an instant shed [m/s]
     start: float
     record: RunRecord
-
-    @property
-    def ok(self) -> bool:
-        return self.record.ok
-
-    def metric(self, key: str) -> float:
-        value = self.record.metrics.get(key, math.nan)
-        return math.nan if value is None else float(value)
 
 
 def scene_of(plan_: SheddingPlan, support: str, bundle: str, ice_mm: float, speed: float,
