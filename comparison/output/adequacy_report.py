@@ -9,13 +9,13 @@ judged per model variant by :func:`comparison.studies.claims.claims`.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
-from comparison.files import atomic_text, write_atomic
+from comparison.files import atomic_text
 from comparison.output.assumptions import assumptions_blocks
 from comparison.output.document import write_document
+from comparison.output.study_summary import not_yet_produced, read_summary, write_summary
 from comparison.output.plots import adequacy as plots
 from comparison.studies.adequacy import (JUDGED, LUMPED, SPAN_T_END_S, VARIANTS, Adequacy,
                                          findings, paper_coverage)
@@ -194,21 +194,17 @@ def write_adequacy(result: Adequacy, out_dir: Path, info: dict) -> list[str]:
           ("h", 2, "Settings"), ("table", ["item", "value"], [[k, v] for k, v in info.items()])]
     write_document(out_dir, "adequacy", b, "Adequacy of the lumped model")
     summary = {"findings": words, "figures": [f[0] for f in FIGURES] + [HISTORY_FIGURE, THETA_FIGURE]}
-    write_atomic(out_dir / SUMMARY_FILE, (json.dumps(summary, indent=1, sort_keys=True) + "\n")
-                 .encode("utf-8"))
+    write_summary(out_dir / SUMMARY_FILE, summary, sort_keys=True)
     return words
 
 
 def reproduction_section(out_dir: Path) -> list:
     """Blocks for the reproduction report: the adequacy findings and figures if the study ran
     in ``out_dir``, else a line saying how to produce them."""
-    path = out_dir / SUMMARY_FILE
     blocks = [("h", 2, "Adequacy of the lumped model (lumped against span)")]
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return blocks + [("p", "Not yet produced: run spacer-xcheck adequacy --out into this "
-                               "directory (expected as adequacy.md).")]
+    summary = read_summary(out_dir / SUMMARY_FILE)
+    if summary is None:
+        return blocks + [not_yet_produced("adequacy", "adequacy")]
     blocks += [("p", "From spacer-xcheck adequacy (full tables in adequacy.md):"),
                ("list", summary["findings"])]
     return blocks + [("img", f, f.removesuffix(".png").replace("_", " "))

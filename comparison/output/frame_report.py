@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from comparison.files import write_atomic
 from comparison.output.document import write_document
+from comparison.output.study_summary import not_yet_produced, read_summary, write_summary
 
 if TYPE_CHECKING:  # annotations only
     from comparison.studies.frame_adequacy import FrameResult
@@ -223,12 +223,11 @@ def reproduction_section(out_dir: Path) -> list:
     """Blocks for the reproduction report: the frame study's verdicts if it ran in ``out_dir``,
     else a line saying how to produce them."""
     head = [("h", 2, "Where the bars suffice: the frame with hinged arms (docs/model.md §15)")]
+    summary = read_summary(Path(out_dir) / SUMMARY_FILE)
     try:
-        summary = json.loads((Path(out_dir) / SUMMARY_FILE).read_text(encoding="utf-8"))
         rows, spike, claims = summary["sufficiency"], summary["spike"], summary["claims"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return head + [("p", "Not yet produced: run spacer-xcheck frame --out into this "
-                             "directory (expected as frame.md).")]
+    except (KeyError, TypeError):   # missing, not JSON (None), or not this study's
+        return head + [not_yet_produced("frame", "frame")]
     out = head + [
         ("p", f"From spacer-xcheck frame ({summary['runs']} points; full tables in frame.md):"),
         ("table", ["metric", "bar", "bars suffice at", "largest difference", "where not"], rows)]
@@ -249,6 +248,5 @@ def write_frame(result: FrameResult, out_dir: Path) -> list[Path]:
     plot(result, out_dir / FIGURE)
     documents = write_document(out_dir, "frame", blocks(result),
                                "Where the bars suffice: the frame with hinged arms")
-    write_atomic(out_dir / SUMMARY_FILE,
-                 (json.dumps(_summary(result), indent=1) + "\n").encode("utf-8"))
+    write_summary(out_dir / SUMMARY_FILE, _summary(result))
     return [out_dir / "frame.csv", out_dir / FIGURE, *documents, out_dir / SUMMARY_FILE]

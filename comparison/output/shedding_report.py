@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from comparison.files import write_atomic
 from comparison.output.document import write_document
+from comparison.output.study_summary import not_yet_produced, read_summary, write_summary
 
 if TYPE_CHECKING:  # annotations only
     from comparison.studies.shedding import SheddingResult
@@ -160,12 +160,11 @@ def reproduction_section(out_dir: Path) -> list:
     """Blocks for the reproduction report: the shedding study's fits and verdicts if it ran in
     ``out_dir``, else a line saying how to produce them."""
     head = [("h", 2, "Jump height, the wave and the supports (docs/model.md §16)")]
+    summary = read_summary(Path(out_dir) / SUMMARY_FILE)
     try:
-        summary = json.loads((Path(out_dir) / SUMMARY_FILE).read_text(encoding="utf-8"))
         fits, verdicts = summary["fits"], summary["verdicts"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return head + [("p", "Not yet produced: run spacer-xcheck shedding --out into this "
-                             "directory (expected as shedding.md).")]
+    except (KeyError, TypeError):   # missing, not JSON (None), or not this study's
+        return head + [not_yet_produced("shedding", "shedding")]
     out = head + [
         ("p", f"From spacer-xcheck shedding ({summary['runs']} span runs, N = "
               f"{summary['segments']}, t_end = {summary['t_end_s']:g} s; full tables in "
@@ -186,6 +185,5 @@ def write_shedding(result: SheddingResult, out_dir: Path) -> list[Path]:
     plot(result, out_dir / FIGURE)
     documents = write_document(out_dir, "shedding", blocks(result),
                                "Jump height, the wave and the supports")
-    write_atomic(out_dir / SUMMARY_FILE,
-                 (json.dumps(_summary(result), indent=1) + "\n").encode("utf-8"))
+    write_summary(out_dir / SUMMARY_FILE, _summary(result))
     return [out_dir / "shedding.csv", out_dir / FIGURE, *documents, out_dir / SUMMARY_FILE]
