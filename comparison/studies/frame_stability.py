@@ -42,7 +42,7 @@ from comparison.store import RunRecord, Store, record_from_outcome
 from comparison.studies.stability_theory import STABILITY_MODELS
 from comparison.sweep import plan, run_sweep
 from reference.frame_scalar import FrameRhs
-from reference.frame_system import build_frame
+from reference.frame_system import FrameSystem, build_frame
 from reference.sampling import IMPACT_PEAK_END_S
 from reference.scene import Scene, preset
 
@@ -129,10 +129,11 @@ def stop_scene(bundle: str, ice_mm: float, factor: float) -> Scene:
     return scene.with_({"spacer.stop_stiffness": factor * default})
 
 
-def eigenvalue_track(scene: Scene, t_end: float, samples: int = 300) -> tuple[RunRecord, np.ndarray]:
-    """A tight reference run and the eigenvalues of the Jacobian at ``samples`` of its samples in
-    the impact span and ``samples`` spread over the rest, shape (k, 2 (n + 3)) [1/s]; row 0 is
-    the iced rest state the run starts from (no arm on its stop).
+def eigenvalue_track(scene: Scene, t_end: float,
+                     samples: int = 300) -> tuple[RunRecord, np.ndarray, FrameSystem]:
+    """A tight reference run, the eigenvalues of the Jacobian at ``samples`` of its samples in
+    the impact span and ``samples`` spread over the rest, shape (k, 2 (n + 3)) [1/s] (row 0 is
+    the iced rest state the run starts from, no arm on its stop), and the run's frame system.
 
     Past the stop the hinge's stiffness is K_θ + K_stop whatever the angle, so any sample inside
     a blocked interval (each lasts about a millisecond, several samples at 0.2 ms) gives the
@@ -152,7 +153,7 @@ def eigenvalue_track(scene: Scene, t_end: float, samples: int = 300) -> tuple[Ru
     pick = np.unique(np.concatenate([impact,
                                      np.linspace(0, len(times) - 1, samples).astype(int)]))
     eigenvalues = np.array([np.linalg.eigvals(_jacobian(rhs, y[k])) for k in pick])
-    return record_from_outcome(outcome, ""), eigenvalues
+    return record_from_outcome(outcome, ""), eigenvalues, system
 
 
 def _jacobian(rhs, y: np.ndarray) -> np.ndarray:
@@ -186,8 +187,7 @@ def run_frame_stability(bundle: str, ice_mm: float, store: Store, *,
     predictions, tasks, where = [], [], []
     for factor in stop_factors:
         scene = stop_scene(bundle, ice_mm, factor)
-        reference, eigenvalues = eigenvalue_track(scene, t_end)
-        system = build_frame(scene)
+        reference, eigenvalues, system = eigenvalue_track(scene, t_end)
         stiffest = eigenvalues.ravel()[np.argmax(np.abs(eigenvalues))]
         oscillates = bool(abs(stiffest.imag) > 1e-6 * abs(stiffest))
         rest = float(np.max(np.abs(eigenvalues[0])))
