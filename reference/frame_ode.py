@@ -69,9 +69,11 @@ def kinematics(system: FrameSystem, q: np.ndarray):
     return h, dh, e, de
 
 
-def clamp_points(system: FrameSystem, q: np.ndarray, u: np.ndarray):
-    """Positions [m] and velocities [m/s] of the clamp ends (the subconductors), (..., n, 2)."""
-    h, dh, e, de = kinematics(system, q)
+def clamp_points(system: FrameSystem, q: np.ndarray, u: np.ndarray, moved=None):
+    """Positions [m] and velocities [m/s] of the clamp ends (the subconductors), (..., n, 2).
+
+    ``moved``: :func:`kinematics` of q, when the caller has it already."""
+    h, dh, e, de = kinematics(system, q) if moved is None else moved
     a = system.arm_length
     centre = system.centre + q[..., None, :2]
     r = centre + h + a * e
@@ -128,19 +130,30 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def mass_matrix(system: FrameSystem, q: np.ndarray, cables: CableSet) -> np.ndarray:
     """M(q) = sum_p m_p J_p^T J_p + diag(0, 0, J_f, J_a...) [kg, kg m, kg m^2]; (..., n+3, n+3)."""
+    return body_mass_matrix(system, q, cables.mass)
+
+
+def body_mass_matrix(system: FrameSystem, q: np.ndarray, clamp_mass: np.ndarray,
+                     moved=None) -> np.ndarray:
+    """:func:`mass_matrix` with the masses pinned to the clamps given: (..., n) [kg].
+
+    The span formulation (:mod:`reference.span_frame_ode`) pins a chain's node to each clamp,
+    whose mass changes node by node as the ice falls, so the clamp masses carry leading axes
+    like q.  ``moved``: :func:`kinematics` of q, when the caller has it already.
+    """
     n, a = system.n, system.arm_length
-    _, dh, _, de = kinematics(system, q)
-    m_arm, m_sub = system.arm_mass, cables.mass
+    _, dh, _, de = kinematics(system, q) if moved is None else moved
+    m_arm, m_sub = system.arm_mass, np.asarray(clamp_mass)
     on_hinge = m_arm + m_sub                     # both arm points and the clamp sit on h_i0
     arm_moment = m_arm * a / 2 + m_sub * a       # sum of m_p b_p along arm i
-    shape = q.shape[:-1] + (n + 3, n + 3)
+    shape = np.broadcast_shapes(q.shape[:-1], m_sub.shape[:-1]) + (n + 3, n + 3)
     mass = np.zeros(shape)
-    total = system.frame_mass + n * m_arm + m_sub.sum()
+    total = system.frame_mass + n * m_arm + m_sub.sum(axis=-1)
     mass[..., 0, 0] = mass[..., 1, 1] = total
-    coupling = np.sum(on_hinge[:, None] * dh, axis=-2)             # (..., 2)
+    coupling = np.sum(on_hinge[..., None] * dh, axis=-2)           # (..., 2)
     mass[..., 0:2, 2] = mass[..., 2, 0:2] = coupling
     mass[..., 2, 2] = system.frame_inertia + np.sum(on_hinge * _dot(dh, dh), axis=-1)
-    translation = arm_moment[:, None] * de                          # (..., n, 2)
+    translation = arm_moment[..., None] * de                        # (..., n, 2)
     idx = np.arange(3, n + 3)
     mass[..., 0, idx] = mass[..., idx, 0] = translation[..., 0]
     mass[..., 1, idx] = mass[..., idx, 1] = translation[..., 1]
@@ -152,20 +165,29 @@ def mass_matrix(system: FrameSystem, q: np.ndarray, cables: CableSet) -> np.ndar
 def generalized_forces(system: FrameSystem, q: np.ndarray, u: np.ndarray,
                        cables: CableSet) -> np.ndarray:
     """Q - sum_p m_p J_p^T kappa_p: every force and velocity term of M u' = ... [N, N m]."""
+    r, v = clamp_points(system, q, u)
+    return body_forces(system, q, u, cables.mass, cable_forces(system, cables, r, v))
+
+
+def body_forces(system: FrameSystem, q: np.ndarray, u: np.ndarray, clamp_mass: np.ndarray,
+                clamp_force: np.ndarray, moved=None) -> np.ndarray:
+    """:func:`generalized_forces` with the masses pinned to the clamps, (..., n) [kg], and the
+    forces on them, (..., n, 2) [N], given: the frame's and arms' weights, the hinge torques,
+    the velocity terms, and whatever acts on the pinned masses (the lumped model's cable ties,
+    or a chain's links, weight and damping in the span formulation).  ``moved``:
+    :func:`kinematics` of q, when the caller has it already."""
     n, a, g = system.n, system.arm_length, system.gravity
-    h, dh, e, de = kinematics(system, q)
-    r = system.centre + q[..., None, :2] + h + a * e
-    v = u[..., None, :2] + u[..., 2, None, None] * dh + a * u[..., 3:, None] * de
+    h, dh, e, de = kinematics(system, q) if moved is None else moved
     phi_rate2 = (u[..., 2] ** 2)[..., None, None]
     beta_rate2 = (u[..., 3:] ** 2)[..., None]
-    m_arm, m_sub = system.arm_mass, cables.mass[:, None]
+    m_arm, m_sub = system.arm_mass, np.asarray(clamp_mass)[..., None]
     # Per arm, the net of each point's force and minus its m kappa (a d'Alembert force): the
     # arm midpoint (b = a/2) and the clamp (b = a).
     weight = np.array([0.0, g])
     arm_point = m_arm * (weight + phi_rate2 * h + beta_rate2 * (a / 2) * e)
-    clamp = cable_forces(system, cables, r, v) + m_sub * (phi_rate2 * h + beta_rate2 * a * e)
+    clamp = clamp_force + m_sub * (phi_rate2 * h + beta_rate2 * a * e)
     on_hinge = arm_point + clamp                                   # both act through h_i0
-    out = np.zeros(q.shape[:-1] + (n + 3,))
+    out = np.zeros(on_hinge.shape[:-2] + (n + 3,))
     out[..., 0:2] = np.sum(on_hinge, axis=-2)
     out[..., 1] += system.frame_mass * g                           # the frame's weight at C
     torque = hinge_torque(system, q, u)

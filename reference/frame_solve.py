@@ -38,7 +38,7 @@ STATIC_TOLERANCE = 1e-10
 weight m_i g (as the bars model's static solve)."""
 
 
-def _newton(residual, q: np.ndarray, tolerance: float, *, iterations: int = 80,
+def damped_newton(residual, q: np.ndarray, tolerance: float, *, iterations: int = 80,
             step: float = 1e-8) -> np.ndarray:
     """Damped Newton on a central-difference Jacobian, halving the step until |r| falls.
 
@@ -83,7 +83,7 @@ def _static(system: FrameSystem, cables: CableSet, q_start: np.ndarray) -> np.nd
 
     scale = float(np.max(cables.mass)) * system.gravity
     tolerance = STATIC_TOLERANCE * scale
-    q = _newton(residual, np.asarray(q_start, dtype=float), tolerance)
+    q = damped_newton(residual, np.asarray(q_start, dtype=float), tolerance)
     worst = float(np.max(np.abs(residual(q)))) if np.all(np.isfinite(q)) else float("nan")
     message = "damped Newton"
     # From a state still swinging (a short t_end) Newton can stop short: Powell's hybrid

@@ -49,7 +49,9 @@ def rotation(angle):
     numpy.ndarray, shape (..., 2, 2)
     """
     c, s = np.cos(angle), np.sin(angle)
-    return np.stack([np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)], axis=-2)
+    out = np.empty(np.shape(c) + (2, 2))   # filled in place: np.stack costs 4x more here
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, s, -s, c
+    return out
 
 
 @dataclass(frozen=True)
