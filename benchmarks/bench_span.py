@@ -62,7 +62,7 @@ def _engines():
 def _probe(system, t_end, *, sensors=True, drag=True, guard=True) -> float:
     """CPU time [s] of the integration alone with parts switched off (see module docstring)."""
     model = build_span(system)
-    ss = span_solve._dynamic_settings("DOPRI5", "adaptive", span_solve.DEFAULT_RTOL,
+    ss = span_solve.span_dynamic_settings("DOPRI5", "adaptive", span_solve.DEFAULT_RTOL,
                                       span_solve.DEFAULT_ATOL, {})
     ss.solution.sensors.active = sensors
     if not drag:

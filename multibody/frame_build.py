@@ -42,7 +42,7 @@ coordinates (:mod:`multibody.frame_solve`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -136,17 +136,7 @@ def build_frame(system: FrameSystem, cables: CableSet | None = None, *,
     g = [0.0, -float(system.gravity), 0.0]
 
     ground = mbs.CreateGround()                                              # 1.
-    frame_node, frame_body = _rigid_body(mbs, system.centre, system.frame_mass,   # 2.
-                                         system.frame_inertia, g,
-                                         _frame_graphics(system) if graphics else [])
-    a = system.arm_length
-    arm_nodes, arm_bodies = [], []
-    for i in range(system.n):                                                # 3.
-        midpoint = system.centre + system.hinge_offset[i] + 0.5 * a * system.arm_direction[i]
-        node, body = _rigid_body(mbs, midpoint, system.arm_mass, system.arm_inertia, g,
-                                 _arm_graphics(system, i) if graphics else [])
-        arm_nodes.append(node)
-        arm_bodies.append(body)
+    spacer = add_frame(mbs, system, graphics=graphics)                       # 2., 3.
     equilibrium = np.stack([system.nominal_x, -(system.nominal_z + cables.z_shift)], axis=1)
     nodes = []
     for i in range(system.n):                                                # 4.
@@ -157,17 +147,98 @@ def build_frame(system: FrameSystem, cables: CableSet | None = None, *,
             graphicsDataList=[_conductor_circle(system, i)] if graphics else [], show=graphics)
         nodes.append(made["nodeNumber"])
     add_cable_ties(mbs, cables, ground, nodes, equilibrium, ops, keep_alive)
+    spacer = pin_frame(mbs, system, spacer, nodes, ops, keep_alive)          # 5., 6.
+    sensors = _add_sensors(mbs, spacer, nodes)                               # 7.
+    mbs.Assemble()
+    return FrameModel(system=system, cables=cables, uf=uf, container=container, mbs=mbs,
+                      frame_node=spacer.frame_node, arm_nodes=spacer.arm_nodes,
+                      conductor_nodes=nodes, hinge_joints=spacer.hinge_joints,
+                      clamp_joints=spacer.clamp_joints, hinge_springs=spacer.hinge_springs,
+                      sensors=sensors, keep_alive=keep_alive)
 
-    hinge_joints, clamp_joints, springs = [], [], []                          # 5., 6.
+
+@dataclass(frozen=True)
+class FrameItems:
+    """The Exudyn items of one spacer frame (:func:`add_frame`, :func:`pin_frame`).
+
+    Attributes
+    ----------
+    frame_node, frame_body, arm_nodes, arm_bodies
+        NodeRigidBody2D and ObjectRigidBody2D of the frame and of each arm.
+    hinge_joints, clamp_joints, hinge_springs
+        Per arm: ObjectJointRevolute2D frame-arm and arm-conductor, and the
+        CoordinateSpringDamper of the hinge law (empty until :func:`pin_frame`).
+    """
+
+    frame_node: Any
+    frame_body: Any
+    arm_nodes: list
+    arm_bodies: list
+    hinge_joints: list = field(default_factory=list)
+    clamp_joints: list = field(default_factory=list)
+    hinge_springs: list = field(default_factory=list)
+
+
+def add_frame(mbs, system: FrameSystem, *, shift=(0.0, 0.0), graphics: bool = True) -> FrameItems:
+    """Add the rigid bodies of one spacer frame (steps 2 and 3 of the module docstring).
+
+    Parameters
+    ----------
+    system : FrameSystem
+        Its geometry and masses.
+    shift : pair of float
+        (x, z) [m] by which this frame's rest position lies from ``system.centre`` (a span
+        station's centre against the lumped one).
+    graphics : bool
+    """
+    g = [0.0, -float(system.gravity), 0.0]
+    offset = np.asarray(shift, dtype=float)
+    frame_node, frame_body = _rigid_body(mbs, system.centre + offset, system.frame_mass,
+                                         system.frame_inertia, g,
+                                         _frame_graphics(system) if graphics else [])
+    a = system.arm_length
+    arm_nodes, arm_bodies = [], []
+    for i in range(system.n):
+        midpoint = (system.centre + offset + system.hinge_offset[i]
+                    + 0.5 * a * system.arm_direction[i])
+        node, body = _rigid_body(mbs, midpoint, system.arm_mass, system.arm_inertia, g,
+                                 _arm_graphics(system, i) if graphics else [])
+        arm_nodes.append(node)
+        arm_bodies.append(body)
+    return FrameItems(frame_node, frame_body, arm_nodes, arm_bodies)
+
+
+def pin_frame(mbs, system: FrameSystem, spacer: FrameItems, conductor_nodes, ops,
+              keep_alive: list) -> FrameItems:
+    """Join a frame's bodies and pin the conductors to its arms (steps 5 and 6).
+
+    Parameters
+    ----------
+    conductor_nodes : sequence
+        The node pinned to each arm's clamp end: a 2-D mass point in the lumped model, a
+        chain's 3-D node in the span formulation (``ObjectJointRevolute2D`` ties its X and Y
+        and leaves its Z, along the span, free).
+    ops, keep_alive
+        The user-function namespace (:func:`multibody.build.user_function_math`) and the list
+        that keeps symbolic user functions alive.
+
+    Returns
+    -------
+    FrameItems
+        ``spacer`` with its joints and hinge laws.
+    """
+    a = system.arm_length
+    hinge_joints, clamp_joints, springs = [], [], []
     law = hinge_law(system)
-    frame_rotation = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=frame_node, coordinate=2))
-    for i, (node, body) in enumerate(zip(arm_nodes, arm_bodies)):
+    frame_rotation = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=spacer.frame_node,
+                                                        coordinate=2))
+    for i, (node, body) in enumerate(zip(spacer.arm_nodes, spacer.arm_bodies)):
         half = 0.5 * a * system.arm_direction[i]
-        on_frame = mbs.AddMarker(MarkerBodyPosition(bodyNumber=frame_body,
-                                                    localPosition=to_exudyn_xy(system.hinge_offset[i])))
+        on_frame = mbs.AddMarker(MarkerBodyPosition(
+            bodyNumber=spacer.frame_body, localPosition=to_exudyn_xy(system.hinge_offset[i])))
         hinge_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=to_exudyn_xy(-half)))
         clamp_end = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=to_exudyn_xy(half)))
-        conductor = mbs.AddMarker(MarkerNodePosition(nodeNumber=nodes[i]))
+        conductor = mbs.AddMarker(MarkerNodePosition(nodeNumber=conductor_nodes[i]))
         hinge_joints.append(mbs.AddObject(ObjectJointRevolute2D(
             name=f"hinge{i + 1}", markerNumbers=[on_frame, hinge_end], visualization=VObjectJointRevolute2D(show=False))))
         clamp_joints.append(mbs.AddObject(ObjectJointRevolute2D(
@@ -179,13 +250,8 @@ def build_frame(system: FrameSystem, cables: CableSet | None = None, *,
             visualization=VObjectConnectorCoordinateSpringDamper(show=False)))
         attach_user_function(mbs, spring, hinge_user_function(ops, law), ops, keep_alive)
         springs.append(spring)
-
-    sensors = _add_sensors(mbs, frame_node, arm_nodes, nodes, clamp_joints, springs)   # 7.
-    mbs.Assemble()
-    return FrameModel(system=system, cables=cables, uf=uf, container=container, mbs=mbs,
-                      frame_node=frame_node, arm_nodes=arm_nodes, conductor_nodes=nodes,
-                      hinge_joints=hinge_joints, clamp_joints=clamp_joints,
-                      hinge_springs=springs, sensors=sensors, keep_alive=keep_alive)
+    return replace(spacer, hinge_joints=hinge_joints, clamp_joints=clamp_joints,
+                   hinge_springs=springs)
 
 
 def _rigid_body(mbs, position, mass: float, inertia: float, gravity, graphics):
@@ -200,7 +266,21 @@ def _rigid_body(mbs, position, mass: float, inertia: float, gravity, graphics):
     return node, body
 
 
-def _add_sensors(mbs, frame_node, arm_nodes, nodes, clamps, springs) -> dict:
+def _add_sensors(mbs, spacer: FrameItems, nodes) -> dict:
+    ovt = exu.OutputVariableType
+
+    def node_sensor(node, kind):
+        return mbs.AddSensor(SensorNode(nodeNumber=node, storeInternal=True,
+                                        outputVariableType=kind))
+    return {"u": [node_sensor(nd, ovt.Displacement) for nd in nodes],
+            "v": [node_sensor(nd, ovt.Velocity) for nd in nodes],
+            **frame_sensors(mbs, spacer)}
+
+
+def frame_sensors(mbs, spacer: FrameItems) -> dict:
+    """Sensors of one frame, stored in memory at every step: ``"clamp"`` (each clamp joint's
+    Force, 3 components), ``"hinge"`` (each hinge law's resisting torque f = -M), ``"arm"``
+    (each arm's rotation beta) and ``"frame"`` (one sensor: phi)."""
     ovt = exu.OutputVariableType
 
     def node_sensor(node, kind):
@@ -210,12 +290,10 @@ def _add_sensors(mbs, frame_node, arm_nodes, nodes, clamps, springs) -> dict:
     def object_sensor(item, kind):
         return mbs.AddSensor(SensorObject(objectNumber=item, storeInternal=True,
                                           outputVariableType=kind))
-    return {"u": [node_sensor(nd, ovt.Displacement) for nd in nodes],
-            "v": [node_sensor(nd, ovt.Velocity) for nd in nodes],
-            "clamp": [object_sensor(j, ovt.Force) for j in clamps],
-            "hinge": [object_sensor(s, ovt.Force) for s in springs],
-            "arm": [node_sensor(nd, ovt.Rotation) for nd in arm_nodes],
-            "frame": [node_sensor(frame_node, ovt.Rotation)]}
+    return {"clamp": [object_sensor(j, ovt.Force) for j in spacer.clamp_joints],
+            "hinge": [object_sensor(s, ovt.Force) for s in spacer.hinge_springs],
+            "arm": [node_sensor(nd, ovt.Rotation) for nd in spacer.arm_nodes],
+            "frame": [node_sensor(spacer.frame_node, ovt.Rotation)]}
 
 
 # Graphics, body-local (Exudyn frame): the frame as a closed polygon through its hinges, each arm

@@ -31,8 +31,12 @@ written:
 8. ``mbs.Assemble()``.
 
 Coordinates.  The project's span frame is (x, y, z): x across the bundle, y along the span,
-z DOWN.  Exudyn's frame here is (X, Y, Z) = (x, y, -z), Z up, so gravity points to -Z.
-:func:`to_exudyn` / :func:`from_exudyn` are the only places where the sign of z flips.
+z DOWN.  Exudyn's frame here is (X, Y, Z) = (x, -z, y): the cross-section is Exudyn's XY
+plane, Y up (gravity points to -Y), the span runs along Z.  That is where Exudyn's 2-D rigid
+bodies live, so the spacer-damper frame of docs/model.md §15 (:mod:`multibody.span_frame`)
+joins the chains' 3-D nodes with ``ObjectJointRevolute2D``, which ties a node's X and Y and
+leaves its Z (along the span) free.  :func:`to_exudyn` / :func:`from_exudyn` are the only
+places where the axes turn.
 
 Reference configuration.  Every node's reference position is its ICED static position
 (``SpanSystem.static_positions``) and its initial displacement is zero, so Exudyn's
@@ -63,7 +67,6 @@ from exudyn.itemInterface import SensorNode, SensorObject
 from multibody.build import user_function_math
 from multibody.laws import SYMBOLIC_MATH, SpacerLaw, spacer_law, spacer_member_force
 
-_FLIP_Z = np.array([1.0, 1.0, -1.0])
 
 
 # --------------------------------------------------------------------------------------------
@@ -71,13 +74,17 @@ _FLIP_Z = np.array([1.0, 1.0, -1.0])
 # --------------------------------------------------------------------------------------------
 
 def to_exudyn(xyz: np.ndarray) -> np.ndarray:
-    """Project span-frame vectors ``(..., 3)`` = (x, y, z), z down -> Exudyn (X, Y, Z), Z up."""
-    return np.asarray(xyz, dtype=float) * _FLIP_Z
+    """Project span-frame vectors ``(..., 3)`` = (x, y, z), z down -> Exudyn (X, Y, Z) =
+    (x, -z, y), Y up."""
+    v = np.asarray(xyz, dtype=float)
+    return np.stack([v[..., 0], -v[..., 2], v[..., 1]], axis=-1)
 
 
 def from_exudyn(xyz: np.ndarray) -> np.ndarray:
-    """Exudyn vectors ``(..., 3)`` (Z up) -> project span frame (x, y, z), z down."""
-    return np.asarray(xyz, dtype=float) * _FLIP_Z
+    """Exudyn vectors ``(..., 3)`` (X, Y up, Z along the span) -> project span frame (x, y, z),
+    z down."""
+    v = np.asarray(xyz, dtype=float)
+    return np.stack([v[..., 0], v[..., 2], -v[..., 1]], axis=-1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -88,7 +95,7 @@ def node_damping_force(m, dashpot: float, drag: float, velocity):
     """Force of one node's damping connector, Exudyn frame, as Exudyn expects it [N].
 
     Exudyn applies the returned vector f as -f on the node (marker 1), so f is the damping
-    force with its sign flipped: f = c_1' v in X, Y and Z plus c_2' v|v| in X and Z (the
+    force with its sign flipped: f = c_1' v in X, Y and Z plus c_2' v|v| in X and Y (the
     project's x and z; docs/model.md §13 "lumped-equivalent"/"modal" damping).
 
     Parameters
@@ -104,8 +111,8 @@ def node_damping_force(m, dashpot: float, drag: float, velocity):
     """
     vx, vy, vz = velocity[0], velocity[1], velocity[2]
     return [dashpot * vx + drag * vx * m.abs(vx),
-            dashpot * vy,
-            dashpot * vz + drag * vz * m.abs(vz)]
+            dashpot * vy + drag * vy * m.abs(vy),
+            dashpot * vz]
 
 
 def link_force(m, stiffness: float, damping: float, delta_l, delta_l_t):
@@ -224,6 +231,8 @@ class SpanModel:
     user_functions: dict = field(default_factory=dict, repr=False)
     functions: Any = field(default=None, repr=False)
     values: Any = field(default=None, repr=False)
+    spacer_items: Any = field(default=None, repr=False)
+    """What ``build_span``'s ``spacers`` added (None for the bars)."""
 
     def set_node_values(self, mass: np.ndarray, weight: np.ndarray, dashpot: np.ndarray,
                         drag: np.ndarray) -> None:
@@ -237,7 +246,7 @@ class SpanModel:
         for index in zip(*np.nonzero((mass != old[0]) | (weight != old[1]))):
             mbs.SetObjectParameter(self.bodies[index], "mass", float(mass[index]))
             mbs.SetLoadParameter(self.loads[index], "loadVector",
-                                 [0.0, 0.0, -float(weight[index])])
+                                 [0.0, -float(weight[index]), 0.0])
         for index in zip(*np.nonzero((dashpot != old[2]) | (drag != old[3]))):
             _attach_node_damping(self.functions, self.node_dampers[index],
                                  float(dashpot[index]), float(drag[index]))
@@ -279,7 +288,7 @@ def _add_ground(mbs):
 def _add_mass_points(mbs, system):
     # NodePoint + ObjectMassPoint: 3 coordinates per node.  Reference position = the iced
     # static position, initial displacement 0: Exudyn's node displacement IS the project's q.
-    # The weight after shedding is a force on the body (LoadForceVector), -Z = down.
+    # The weight after shedding is a force on the body (LoadForceVector), -Y = down.
     n, free = system.n, system.segments - 1
     reference = to_exudyn(system.static_positions[:, 1:-1, :])
     nodes = np.empty((n, free), dtype=object)
@@ -292,7 +301,7 @@ def _add_mass_points(mbs, system):
                                        show=False)
             nodes[i, k], bodies[i, k] = made["nodeNumber"], made["bodyNumber"]
             loads[i, k] = mbs.CreateForce(itemNumber=bodies[i, k],
-                                          loadVector=[0.0, 0.0, -float(system.weight[i, k])],
+                                          loadVector=[0.0, -float(system.weight[i, k]), 0.0],
                                           show=False)
     return nodes, bodies, loads
 
@@ -408,7 +417,7 @@ def _add_sensors(mbs, nodes, members, links, strings):
     return disp, vel, member, link, support
 
 
-def build_span(system, *, uf: str = "symbolic") -> SpanModel:
+def build_span(system, *, uf: str = "symbolic", spacers=None) -> SpanModel:
     """Build and assemble the Exudyn chain model of a span system.
 
     Parameters
@@ -417,6 +426,11 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
         From :func:`reference.span_system.build_span`.
     uf : {"symbolic", "python"}
         User-function mode of the spacer and node-damping laws.
+    spacers : callable, optional
+        ``spacers(mbs, nodes, ops) -> items``: adds spacers other than the bars (the frame of
+        docs/model.md §15, :mod:`multibody.span_frame`) to the chains' ``nodes`` (n, N-1)
+        before ``Assemble``; ``ops`` is the user-function namespace.  Its return value is the
+        model's ``spacer_items``.
 
     Returns
     -------
@@ -438,6 +452,7 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
     dampers = _add_node_dampers(mbs, system, ground, nodes, functions)
     members = _add_spacer_members(mbs, system, nodes, functions)
     strings = _add_strings(mbs, system, ground, nodes, functions)
+    spacer_items = None if spacers is None else spacers(mbs, nodes, ops)
     disp, vel, member_s, link_s, support_s = _add_sensors(mbs, nodes, members, links, strings)
     mbs.Assemble()
 
@@ -448,4 +463,5 @@ def build_span(system, *, uf: str = "symbolic") -> SpanModel:
                      displacement_sensors=disp, velocity_sensors=vel, member_sensors=member_s,
                      link_sensors=link_s, support_sensors=support_s,
                      user_functions=functions.recorded, functions=functions,
-                     values=(system.mass, system.weight, system.dashpot, system.drag))
+                     values=(system.mass, system.weight, system.dashpot, system.drag),
+                     spacer_items=spacer_items)

@@ -119,7 +119,7 @@ def _common_settings(ss: exu.SimulationSettings) -> None:
     ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
 
 
-def _dynamic_settings(method: str, kind: str, rtol: float, atol: float,
+def span_dynamic_settings(method: str, kind: str, rtol: float, atol: float,
                       options: Mapping[str, Any],
                       newton_tol: float | None = None) -> exu.SimulationSettings:
     ss = exu.SimulationSettings()
@@ -162,7 +162,7 @@ def _stored(mbs, sensors: np.ndarray) -> list[np.ndarray]:
     return [np.asarray(mbs.GetSensorStoredData(s)) for s in sensors.reshape(-1)]
 
 
-def _histories(model: SpanModel):
+def sensor_histories(model: SpanModel):
     """Sensor data -> times, q, v, member forces, extras (boundary duplicates removed)."""
     mbs = model.mbs
     disp = _stored(mbs, model.displacement_sensors)
@@ -292,13 +292,13 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
     # between two SolveDynamic calls (the phases end at every release).
     model = build_span(system.at(0.0), uf=uf)
     built = time.perf_counter()
-    ss = _dynamic_settings(method, kind, rtol_v, atol_v, options, newton_tol)
+    ss = span_dynamic_settings(method, kind, rtol_v, atol_v, options, newton_tol)
     status, message, stats, _ = run_phases(
         model, ss, _phases(kind, t_end, h, releases, late_step), timeout,
         guard=kind == "adaptive",
         before_phase=lambda t: model.set_node_values(*system.node_values_at(t)))
     integrated = time.perf_counter()
-    times, coords, vels, forces, extras = _histories(model)
+    times, coords, vels, forces, extras = sensor_histories(model)
     stats.update(build_s=built - started, integrate_s=integrated - built,
                  histories_s=time.perf_counter() - integrated, samples=int(len(times)))
 
@@ -313,7 +313,7 @@ def solve_span(system, method: str = DEFAULT_METHOD, *, rtol: float | None = Non
 # Statics
 # --------------------------------------------------------------------------------------------
 
-def _static_settings() -> exu.SimulationSettings:
+def span_static_settings() -> exu.SimulationSettings:
     ss = exu.SimulationSettings()
     _common_settings(ss)
     ss.solution.sensors.active = False      # no time history in a static solve
@@ -332,7 +332,7 @@ def static_residual(model: SpanModel) -> np.ndarray:
     Exudyn's own ODE2 right-hand side (connector forces + loads), z down; zero at an
     equilibrium (with zero initial velocities).
     """
-    rhs = ode2_residual(model, _static_settings())
+    rhs = ode2_residual(model, span_static_settings())
     slots = (model.ode2_index[..., None] + np.arange(3)).reshape(-1)
     return from_exudyn(rhs[slots].reshape(-1, 3)).reshape(-1)
 
@@ -389,7 +389,7 @@ def static_span(system, q_start: np.ndarray, *, uf: str = "symbolic"
     print_old = exu.config.printToConsole
     exu.config.printToConsole = False
     try:
-        model.mbs.SolveStatic(_static_settings())
+        model.mbs.SolveStatic(span_static_settings())
     except exu.SolverError as exc:
         solver = model.mbs.sys.get("staticSolver")
         reason = solver.GetErrorString().strip() if solver is not None else ""

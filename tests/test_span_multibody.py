@@ -88,10 +88,13 @@ def mechanical_energy(system, tr):
 
 # ------------------------------------------------------------------ frame and layout
 
-def test_frame_mapping_flips_z_only_and_is_its_own_inverse():
+def test_frame_mapping_puts_the_cross_section_in_exudyns_xy_plane_and_inverts():
+    # (x, y, z down) -> (X, Y up, Z along the span) = (x, -z, y): a proper rotation.
     v = np.array([[1.0, 2.0, 3.0], [-4.0, 5.0, -6.0]])
-    np.testing.assert_array_equal(to_exudyn(v), [[1.0, 2.0, -3.0], [-4.0, 5.0, 6.0]])
+    np.testing.assert_array_equal(to_exudyn(v), [[1.0, -3.0, 2.0], [-4.0, 6.0, 5.0]])
     np.testing.assert_array_equal(from_exudyn(to_exudyn(v)), v)
+    e = to_exudyn(np.eye(3))
+    assert np.linalg.det(e) == 1.0
 
 
 def test_build_has_the_chain_dof_and_the_iced_statics_as_reference():
@@ -99,7 +102,7 @@ def test_build_has_the_chain_dof_and_the_iced_statics_as_reference():
     model = build_span(system)
     assert model.n_ode2 == system.n_dof == 3 * 4 * 5
     assert model.links.shape == (4, 6) and model.members.shape == (1, 6)
-    # Reference position of node (i, k) = iced static position of free node k+1, Z up.
+    # Reference position of node (i, k) = iced static position of free node k+1, Y up, Z along the span.
     import exudyn as exu
     ref = model.mbs.GetNodeOutput(model.nodes[2, 1], exu.OutputVariableType.Position,
                                   configuration=exu.ConfigurationType.Reference)
