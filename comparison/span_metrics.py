@@ -107,7 +107,8 @@ def compute_span_metrics(system: SpanSystem, trajectory: Trajectory,
         static_theta = float(section_rotation(reference, static_current)[0][0, report])
 
     forces = np.abs(trajectory.member_forces)
-    n_members = len(system.members)
+    # The station's force columns: its members (bars), or one clamp per chain (the frame).
+    n_members = len(system.station_force_names)
     per_station = (forces.reshape(len(forces), len(system.stations), n_members).max(axis=(0, 2))
                    if n_members else np.full(len(system.stations), nan))
     q = trajectory.coordinates.reshape(len(trajectory.times), system.n, system.n_free, 3)
@@ -141,7 +142,7 @@ def span_static_member_forces(system: SpanSystem, forces: np.ndarray | None) -> 
     order, reporting station first (:func:`span_histories`) [N]; None stays None."""
     if forces is None:
         return None
-    m = len(system.members)
+    m = len(system.station_force_names)
     return np.asarray(forces).reshape(len(system.stations), m)[_history_order(system)].ravel()
 
 
@@ -166,11 +167,11 @@ def span_histories(system: SpanSystem, trajectory: Trajectory):
     n_t = len(trajectory.times)
     q = trajectory.coordinates.reshape(n_t, system.n, system.n_free, 3)
     clamped = q[:, :, system.stations[report] - 1, :]
-    m = len(system.members)
+    names = system.station_force_names
     order = _history_order(system)
-    forces = trajectory.member_forces.reshape(n_t, len(system.stations), m)[:, order]
-    labels = tuple(f"s{system.stations[k] / system.segments:g}:{i + 1}-{j + 1}"
-                   for k in order for i, j in system.members)
+    forces = trajectory.member_forces.reshape(n_t, len(system.stations), len(names))[:, order]
+    labels = tuple(f"s{system.stations[k] / system.segments:g}:{name}"
+                   for k in order for name in names)
     reactions = np.linalg.norm(trajectory.extras["support_reactions_N"], axis=-1)
     extras = {"rotation_by_station_deg": theta,
               "max_link_tension_N": np.asarray(trajectory.extras["max_link_tension_N"])[:, None],

@@ -138,6 +138,11 @@ class SpanSystem:
         return self.iced_sag - self.bare_sag
 
     @property
+    def station_force_names(self) -> tuple[str, ...]:
+        """What each station's force columns are: its members, "i-j" (1-based)."""
+        return tuple(f"{i + 1}-{j + 1}" for i, j in self.members)
+
+    @property
     def n_free(self) -> int:
         """Free nodes per chain, N-1."""
         return self.segments - 1

@@ -1,0 +1,183 @@
+"""Solving the span with frames (docs/model.md §13, §15) with scipy's integrators.
+
+The ODE of :mod:`reference.span_frame_ode` runs through the span's stepping loop
+(:func:`reference.solve.step_loop`), phase by phase between the release times of docs/model.md
+§16, like :func:`reference.span_solve.solve_span`.  The implicit methods take scipy's
+finite-difference Jacobian on the structural pattern of :func:`reference.span_frame_ode.jacobian_sparsity`
+(LSODA, which takes no pattern, its own dense one).
+
+Release (§15): the all-iced static equilibrium with the frames' weight is solved first
+(:func:`iced_equilibrium`, a damped Newton on central differences: the hinge law's kink at
+the block angle is where a quasi-Newton model stalls, :func:`reference.frame_solve.damped_newton`);
+at t = 0 the shedding chain's nodes take their bare values, every coordinate and velocity
+unchanged.
+
+Output in the span's layout, so every span metric reads it: ``coordinates``/``velocities``
+the chains' node displacements from the iced statics of the bars model (n_t, 3n(N-1)),
+``member_forces`` the clamp force |F_pin| on every clamped node (n_t, S n), station-major;
+extras as the span's (link tensions, support reactions) and the frame's (hinge rotation and
+torque per station and chain, the frames' rotation, the minimal coordinates for the static
+solve after the run).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.integrate import OdeSolution
+
+from reference.frame_solve import damped_newton
+from reference.result import MethodError, StaticResult, StaticSolveError, Status, Trajectory
+from reference.solve import finish_history, step_loop
+from reference.span_frame_ode import (SpanFrameEquations, chain_state, clamp_forces,
+                                      hinge_histories, jacobian_sparsity, rhs, static_residual)
+from reference.span_frame_system import SpanFrameSystem, span_frame_sample_times
+from reference.span_ode import SpanEquations, link_histories
+from reference.span_solve import (DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL,
+                                  STATIC_FORCE_TOLERANCE_N, _add_stats, check_method)
+
+SETTINGS = ("rtol", "atol", "t_end", "timeout", "max_step")
+"""What :func:`solve_span_frame` takes beyond the method (no ``jac``: finite differences only)."""
+
+
+def _static(system: SpanFrameSystem, q_start: np.ndarray) -> np.ndarray:
+    eqf = SpanFrameEquations(system)
+    q = damped_newton(lambda q: static_residual(eqf, q), np.asarray(q_start, dtype=float),
+                      STATIC_FORCE_TOLERANCE_N)
+    worst = float(np.max(np.abs(static_residual(eqf, q)))) if np.all(np.isfinite(q)) else np.nan
+    if not worst <= STATIC_FORCE_TOLERANCE_N:
+        raise StaticSolveError(f"span frame static solve did not converge: residual "
+                               f"{worst:.3g} > {STATIC_FORCE_TOLERANCE_N:g} N (N and N m)")
+    return q
+
+
+def iced_equilibrium(system: SpanFrameSystem) -> np.ndarray:
+    """Minimal coordinates of the all-iced span at rest with its frames [m, rad], from the
+    frames unrotated at the bars model's iced statics."""
+    chains = system.chains
+    iced = replace(system, chains=replace(chains, mass=chains.mass_iced,
+                                          weight=chains.mass_iced * chains.gravity))
+    return _static(iced, np.zeros(SpanFrameEquations(system).n_minimal))
+
+
+def _forces_of(eqf: SpanFrameEquations):
+    """Clamp-force magnitudes (n_t, S n) of minimal states, one or a time-major stack."""
+    def forces(q, u):
+        one = np.ndim(q) == 1
+        q2, u2 = (q[None], u[None]) if one else (q, u)
+        magnitude = np.linalg.norm(clamp_forces(eqf, q2, u2), axis=-1)
+        magnitude = magnitude.reshape(len(q2), -1)
+        return magnitude[0] if one else magnitude
+    return forces
+
+
+def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
+                     rtol: float | None = None, atol: float | None = None,
+                     t_end: float = 60.0, timeout: float | None = None,
+                     max_step: float = np.inf) -> Trajectory:
+    """Integrate the span with frames from its release (docs/model.md §13, §15, §16).
+
+    Parameters
+    ----------
+    system : SpanFrameSystem
+    method : {"Radau", "BDF", "LSODA", "RK45", "DOP853"}
+    rtol, atol : float, optional
+        Tolerances (atol in m, rad and their rates); default the span's,
+        :data:`reference.span_solve.DEFAULT_RTOL` / ``DEFAULT_ATOL``.
+    t_end : float
+        End time [s].
+    timeout : float, optional
+        Wall-clock limit [s].
+    max_step : float
+        Largest step [s].
+
+    Returns
+    -------
+    Trajectory
+        Module docstring: the span's layout, clamp forces as member forces.
+    """
+    solver_class, implicit = check_method(method, "fd")
+    rtol = DEFAULT_RTOL if rtol is None else rtol
+    atol = DEFAULT_ATOL if atol is None else atol
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise MethodError(f"t_end = {t_end!r}: must be a finite number > 0 [s]")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if not (np.isfinite(tol) and tol > 0):
+            raise MethodError(f"{name} = {tol!r}: must be a finite number > 0")
+    k = SpanFrameEquations(system).n_minimal
+    grid = span_frame_sample_times(t_end)
+    bounds = (0.0, *system.release_instants(t_end), t_end)
+    y_start = np.concatenate([iced_equilibrium(system), np.zeros(k)])
+    times_parts, y_parts, ts, interpolants = [], [], [0.0], []
+    stats: dict = {}
+    wall, status, message = 0.0, None, ""
+    for j, (t0, t1) in enumerate(zip(bounds[:-1], bounds[1:])):
+        eqf = SpanFrameEquations(system.at(t0))
+        options = {"jac_sparsity": jacobian_sparsity(eqf)} if implicit and method != "LSODA" else {}
+        inner = grid[(grid > t0) & (grid < t1)]
+        phase_grid = np.concatenate([[t0], inner, [t1]])
+        left = None if timeout is None else timeout - wall
+        if left is not None and left <= 0.0:
+            status, message = Status.TIMEOUT, (f"wall-clock limit {timeout:g} s reached at "
+                                               f"t = {t0:g} s")
+            break
+        p_times, p_y, dense, status, message, p_stats, p_wall = step_loop(
+            solver_class, method, lambda t, y, eqf=eqf: rhs(t, y, eqf), y_start, phase_grid,
+            rtol=rtol, atol=atol, max_step=max_step, timeout=left, n_dof=k, options=options)
+        first = 0 if j == 0 else 1
+        times_parts.append(p_times[first:])
+        y_parts.append(p_y[first:])
+        if dense is not None:
+            ts.extend(dense.ts[1:])
+            interpolants.extend(dense.interpolants)
+        stats = _add_stats(stats, p_stats)
+        wall += p_wall
+        if not status.ok or len(p_times) < len(phase_grid):
+            break
+        y_start = p_y[-1]
+    times, y = np.concatenate(times_parts), np.concatenate(y_parts)
+    dense = OdeSolution(ts, interpolants) if interpolants else None
+    # The clamp forces after the last release (the node masses of t_end); a propagating shed
+    # ends long before the impact phase does (docs/model.md §16).
+    eqf = SpanFrameEquations(system.at(t_end))
+    times, y, forces, status, message = finish_history(times, y, dense, k, _forces_of(eqf),
+                                                       status, message)
+    q_min, u_min = y[:, :k], y[:, k:]
+    coords, vels = chain_state(eqf, q_min, u_min)
+    max_tension, min_tension, reactions = link_histories(SpanEquations(system.chains), coords,
+                                                         vels)
+    psi, torque, phi = hinge_histories(eqf, q_min, u_min)
+    settings = {"rtol": rtol, "atol": atol, "t_end": t_end,
+                "jacobian": "fd" if implicit else None,
+                "max_step": None if np.isinf(max_step) else max_step,
+                "segments": system.segments}
+    if bounds[1:-1]:
+        settings["release_instants"] = len(bounds) - 2
+    extras = {"max_link_tension_N": max_tension, "min_link_tension_N": min_tension,
+              "support_reactions_N": reactions, "hinge_rotation_deg": psi,
+              "hinge_torque_Nm": torque, "frame_rotation_deg": phi,
+              "final_minimal": y[-1].copy()}
+    return Trajectory(engine="reference", method=method, settings=settings, times=times,
+                      coordinates=coords, velocities=vels, member_forces=forces, status=status,
+                      message=message, stats=stats, wall_time_s=wall, extras=extras)
+
+
+def static_span_frame(system: SpanFrameSystem, trajectory: Trajectory) -> StaticResult:
+    """The static equilibrium after the run (§8), from its final state.
+
+    Returns
+    -------
+    StaticResult
+        ``coordinates``: the chains' node displacements (3n(N-1),) [m]; ``forces``: the clamp
+        forces |F_pin| there (S n,) [N]; or the reason the solve failed.
+    """
+    eqf = SpanFrameEquations(system)
+    k = eqf.n_minimal
+    try:
+        q = _static(system, trajectory.extras["final_minimal"][:k])
+    except StaticSolveError as exc:
+        return StaticResult(None, None, str(exc))
+    zero = np.zeros(k)
+    coords, _ = chain_state(eqf, q, zero)
+    return StaticResult(coords, _forces_of(eqf)(q, zero), "converged")
