@@ -232,11 +232,26 @@ def _multibody_frame() -> Implementation:
     return from_run_and_static(frame_solve.solve_frame, frame_solve.static_frame)
 
 
+def _reference_span_frame() -> Implementation:
+    from reference import span_frame_solve
+    return from_run_and_static(span_frame_solve.solve_span_frame,
+                               span_frame_solve.static_span_frame)
+
+
+def _multibody_span_frame() -> Implementation:
+    span_frame = _multibody("span_frame")
+    return from_run_and_static(span_frame.solve_span_frame, span_frame.static_span_frame)
+
+
 # The spacer-damper frame (docs/model.md §15): the reference takes every method (its minimal
 # coordinates are an ODE; the implicit ones on finite-difference Jacobians), the multibody
 # engine its implicit ones only, which alone solve the joints' constraints.
 _REFERENCE_FRAME_SETTINGS = ("rtol", "atol", "step", "t_end", "timeout", "max_step")
 _MULTIBODY_FRAME_SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "options")
+# The span with frames (docs/model.md §13, §15): the span's methods on finite-difference
+# Jacobians in the reference (no "jac": no analytic one is written), the frame's in Exudyn.
+_REFERENCE_SPAN_FRAME_SETTINGS = ("rtol", "atol", "t_end", "timeout", "max_step")
+_MULTIBODY_SPAN_FRAME_SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "options")
 _JOINTS_NOTE = ("Exudyn's explicit integrators cannot solve the frame's joint constraints "
                 "(docs/model.md §15)")
 
@@ -261,19 +276,26 @@ def _builtin_engines() -> dict[str, Engine]:
     return {
         "reference": Engine("reference", ref.METHODS, ref.DEFAULT_METHOD, ref.SETTINGS,
                             {"lumped": _reference_lumped, "span": _reference_span,
-                             "lumped-frame": _reference_frame},
+                             "lumped-frame": _reference_frame,
+                             "span-frame": _reference_span_frame},
                             {"span": _REFERENCE_SPAN,
                              "lumped-frame": Support(tuple(ref.METHODS), ref.DEFAULT_METHOD,
-                                                     _REFERENCE_FRAME_SETTINGS)}),
+                                                     _REFERENCE_FRAME_SETTINGS),
+                             "span-frame": Support(_REFERENCE_SPAN.methods, "Radau",
+                                                   _REFERENCE_SPAN_FRAME_SETTINGS)}),
         "multibody": Engine("multibody", mb.METHODS, mb.DEFAULT_METHOD, mb.SETTINGS,
                             {"lumped": _multibody_lumped, "span": _multibody_span,
-                             "lumped-frame": _multibody_frame},
+                             "lumped-frame": _multibody_frame,
+                             "span-frame": _multibody_span_frame},
                             {"lumped": Support(tuple(mb.METHODS), mb.DEFAULT_METHOD,
                                                _MULTIBODY_LUMPED_SETTINGS),
                              "span": Support(tuple(mb.METHODS), mb.DEFAULT_METHOD,
                                              _MULTIBODY_SPAN_SETTINGS),
                              "lumped-frame": Support(mb.JOINT_METHODS, mb.JOINT_METHODS[0],
-                                                     _MULTIBODY_FRAME_SETTINGS, _JOINTS_NOTE)}),
+                                                     _MULTIBODY_FRAME_SETTINGS, _JOINTS_NOTE),
+                             "span-frame": Support(mb.JOINT_METHODS, mb.JOINT_METHODS[0],
+                                                   _MULTIBODY_SPAN_FRAME_SETTINGS,
+                                                   _JOINTS_NOTE)}),
     }
 
 

@@ -26,6 +26,7 @@ from comparison.frame_metrics import (BARS_KEYS, FRAME_KEYS, bars_metrics, frame
 from comparison.histories import Histories, compact_histories, lumped_histories
 from comparison.jump_metrics import JUMP_KEYS, SPAN_LINK_KEYS, span_jump_metrics
 from comparison.metrics import METRIC_KEYS
+from comparison.span_frame_metrics import SPAN_FRAME_KEYS, span_frame_histories, span_frame_metrics
 from comparison.span_metrics import (SPAN_EXTRA_KEYS, compute_span_metrics, span_histories,
                                      span_static_member_forces)
 from reference.frame_system import IMPACT_PHASE_S, build_frame
@@ -33,6 +34,7 @@ from reference.lumping import lump
 from reference.result import StaticResult, Trajectory
 from reference.sampling import IMPACT_WINDOW_S
 from reference.scene import Scene
+from reference.span_frame_system import SPAN_FRAME_FINE_WINDOW_S, build_span_frame
 from reference.span_system import build_span
 
 DEFAULT_FORMULATION = "lumped"
@@ -146,6 +148,13 @@ register_formulation(Formulation(
     "lumped-frame", build_frame, frame_metrics, FRAME_KEYS, frame_histories, _lumped_section,
     _LUMPED_MEASURED_FROM, selects={"model.formulation": "lumped", "spacer.model": "frame"},
     fine_window_s=IMPACT_PHASE_S))
+
+
+register_formulation(Formulation(
+    "span-frame", build_span_frame, span_frame_metrics, SPAN_FRAME_KEYS, span_frame_histories,
+    _span_section, FORMULATIONS["span"].measured_from, span_static_member_forces,
+    selects={"model.formulation": "span", "spacer.model": "frame"},
+    fine_window_s=SPAN_FRAME_FINE_WINDOW_S))
 
 
 def formulation_of(scene: Scene | Mapping[str, Any]) -> str:

@@ -1,0 +1,299 @@
+"""The span with a spacer-damper frame at every station, in Exudyn (docs/model.md §13, §15).
+
+The chains are the span model's (:mod:`multibody.span_build`: 3-D mass points, link
+spring-dampers, node dampers, strings), with the clamped nodes' masses of
+:class:`reference.span_frame_system.SpanFrameSystem` (no spacer share) and no bars; at every
+station the frame of :mod:`multibody.frame_build` (a 2-D rigid frame and one 2-D rigid arm per
+chain, revolute joints and the hinge law) is added in the station's cross-section, Exudyn's XY
+plane, and the station's node of each chain is pinned to its arm by an
+``ObjectJointRevolute2D``: it ties the node's X and Y (the project's x and z) and leaves its Z
+(along the span) free, the reading of :mod:`reference.span_frame_system`.
+
+1. **All-iced statics** (:func:`iced_state`): the model with every chain iced, solved by
+   Exudyn's static solver from the chains' iced statics of the bars model and the frames at
+   rest.
+2. **Release**: the model with the node values of t = 0 (the shedding chain bare), started
+   from that static state at rest; a propagating shed (docs/model.md §16) changes node values
+   between phases as the span model's does.
+3. **Integration** (:func:`solve_span_frame`) with Exudyn's implicit integrators, which alone
+   solve the joints (:data:`multibody.methods.JOINT_METHODS`): fixed steps, a fine one over
+   the frame's impact phase and a coarser one after, full Newton with its tolerance in newtons
+   (:data:`NEWTON_TOLERANCE_N`).
+
+Outputs in the span's layout (:mod:`multibody.span_solve`): the chains' node displacements
+from the iced statics, the clamp joints' own constraint forces as the member forces
+(station-major, one per chain), link tensions and support reactions from the connectors, and
+the frames' hinge rotations and torques.  Graphics: none (the span's chains have none either).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Mapping
+
+import numpy as np
+import exudyn as exu
+
+from reference.common import check_choice, check_positive
+from reference.frame_system import IMPACT_PHASE_S
+from reference.sampling import COARSE_SAMPLE_S, IMPACT_WINDOW_S
+from reference.result import MethodError, StaticResult, StaticSolveError, Trajectory, solver_stats
+from reference.span_frame_system import CONTACT_SAMPLE_S, SpanFrameSystem
+
+from multibody.frame_build import FrameItems, add_frame, frame_sensors, pin_frame
+from multibody.frame_solve import DEFAULT_FINE_STEP, DEFAULT_STEP
+from multibody.methods import JOINT_METHODS, USER_FUNCTIONS
+from multibody.settings import quiet
+from multibody.solve import apply_options, final_status, run_phases
+from multibody.span_build import SpanModel, build_span
+from multibody.span_solve import sensor_histories, span_dynamic_settings, span_static_settings
+
+NEWTON_TOLERANCE_N = 1e-5
+"""Newton's absolute residual tolerance of the dynamic solve [N]: above the round-off of the
+chains' link forces (~1e4 N), below anything a history shows."""
+
+SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "options")
+"""What :func:`solve_span_frame` takes beyond the method."""
+
+
+@dataclass(frozen=True)
+class SpanFrameModel:
+    """An assembled Exudyn span with frames.
+
+    Attributes
+    ----------
+    system : SpanFrameSystem
+    chains : SpanModel
+        The chains' model; ``chains.spacer_items`` are the frames.
+    frames : list of FrameItems
+        One per station, ``system.stations`` order.
+    sensors : list of dict
+        Per station, :func:`multibody.frame_build.frame_sensors`.
+    keep_alive : list
+        The hinge laws' symbolic user functions (they must outlive every solve).
+    """
+
+    system: SpanFrameSystem
+    chains: SpanModel
+    frames: list
+    sensors: list
+    keep_alive: list
+
+    @property
+    def mbs(self):
+        return self.chains.mbs
+
+    @property
+    def n_ode2(self) -> int:
+        return self.chains.n_ode2
+
+
+def build_span_frame(system: SpanFrameSystem, *, iced: bool = False,
+                     uf: str = "symbolic") -> SpanFrameModel:
+    """Build and assemble the chains and the frames.
+
+    Parameters
+    ----------
+    iced : bool
+        Every chain iced (the static state before the release), else the node values of t = 0.
+    uf : {"symbolic", "python"}
+    """
+    chains = system.chains
+    if iced:
+        chains = replace(chains, mass=chains.mass_iced, weight=chains.mass_iced * chains.gravity,
+                         dashpot=chains.dashpot_iced, drag=chains.drag_iced)
+    else:
+        chains = chains.at(0.0)
+    frame = system.frame
+    keep_alive: list = []
+    made: dict[str, Any] = {}
+
+    def add_frames(mbs, nodes, ops) -> list[FrameItems]:
+        items = []
+        for s, column in enumerate(np.array(chains.stations) - 1):
+            spacer = add_frame(mbs, frame, shift=system.station_centres[s] - frame.centre,
+                               graphics=False)
+            items.append(pin_frame(mbs, frame, spacer, list(nodes[:, column]), ops, keep_alive))
+        made["sensors"] = [frame_sensors(mbs, spacer) for spacer in items]
+        return items
+
+    model = build_span(chains, uf=uf, spacers=add_frames)
+    return SpanFrameModel(system=system, chains=model, frames=model.spacer_items,
+                          sensors=made["sensors"], keep_alive=keep_alive)
+
+
+def _solve_static(model: SpanFrameModel) -> None:
+    try:
+        with quiet():
+            # Twice: Exudyn's Newton test is relative to its start residual (as the frame's).
+            for _ in range(2):
+                model.mbs.SolveStatic(span_static_settings(), updateInitialValues=True)
+    except exu.SolverError as exc:
+        solver = model.mbs.sys.get("staticSolver")
+        reason = solver.GetErrorString().strip() if solver is not None else ""
+        raise StaticSolveError(f"Exudyn's static solver failed on the span with frames: "
+                               f"{reason or exc}") from None
+
+
+def iced_state(system: SpanFrameSystem, uf: str = "symbolic") -> np.ndarray:
+    """The all-iced static state's ODE2 coordinates (Exudyn's order) by Exudyn's static solver."""
+    model = build_span_frame(system, iced=True, uf=uf)
+    _solve_static(model)
+    return np.asarray(model.mbs.systemData.GetODE2Coordinates(), dtype=float)
+
+
+def _start_from(model: SpanFrameModel, ode2: np.ndarray) -> None:
+    sd = model.mbs.systemData
+    initial = exu.ConfigurationType.Initial
+    sd.SetODE2Coordinates(ode2, configuration=initial)
+    sd.SetODE2Coordinates_t(np.zeros_like(ode2), configuration=initial)
+
+
+def _frame_histories(model: SpanFrameModel, n_t: int) -> tuple[np.ndarray, dict]:
+    """Clamp forces (n_t, S n) and the frame extras from the frames' sensors."""
+    mbs = model.mbs
+
+    def stored(name):
+        return [[np.asarray(mbs.GetSensorStoredData(x)) for x in station[name]]
+                for station in model.sensors]
+    clamp, hinge, arm, frame = stored("clamp"), stored("hinge"), stored("arm"), stored("frame")
+    times = frame[0][0][:, 0]
+    keep = np.concatenate([[True], np.diff(times) > 0.0]) if len(times) else np.zeros(0, bool)
+
+    def columns(per_station, value):
+        return np.column_stack([value(a)[keep] for station in per_station for a in station])
+    forces = columns(clamp, lambda a: np.linalg.norm(a[:, 1:3], axis=1))
+    phi = columns(frame, lambda a: a[:, -1])
+    beta = columns(arm, lambda a: a[:, -1]).reshape(-1, len(model.frames), model.system.n)
+    psi = np.degrees(beta - phi[:, :, None]).reshape(len(phi), -1)
+    torque = -columns(hinge, lambda a: a[:, 1])
+    if len(forces) != n_t:
+        raise RuntimeError(f"frame sensors hold {len(forces)} samples, the chains' {n_t}")
+    return forces, {"hinge_rotation_deg": psi, "hinge_torque_Nm": torque,
+                    "frame_rotation_deg": np.degrees(phi)}
+
+
+def _phases(system: SpanFrameSystem, t_end: float, fine_step: float, step: float):
+    """(start, end, step) per SolveDynamic call and the sensors' write period per start [s].
+
+    The sensors record what the reference samples (:func:`reference.span_frame_system.span_frame_sample_times`):
+    every step in the impact window (its fine step is finer than the reference's grid, so the
+    peak is not missed), every :data:`reference.span_frame_system.CONTACT_SAMPLE_S` to the end
+    of the impact phase, every :data:`reference.sampling.COARSE_SAMPLE_S` after; a release
+    (docs/model.md §16) splits a phase.
+    """
+    window, phase = min(IMPACT_WINDOW_S, t_end), min(IMPACT_PHASE_S, t_end)
+    spans = [(0.0, window, fine_step, 0.0), (window, phase, fine_step, CONTACT_SAMPLE_S),
+             (phase, t_end, step, COARSE_SAMPLE_S)]
+    spans = [p for p in spans if p[1] > p[0]]
+    for t in system.release_instants(t_end):
+        k = next(k for k, p in enumerate(spans) if p[0] <= t < p[1])
+        t0, t1, hk, period = spans[k]
+        if t > t0:
+            spans[k:k + 1] = [(t0, t, hk, period), (t, t1, hk, period)]
+    return [p[:3] for p in spans], {p[0]: p[3] for p in spans}
+
+
+def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", *,
+                     step: float | None = None, fine_step: float | None = None,
+                     t_end: float = 60.0, timeout: float | None = None, uf: str = "symbolic",
+                     options: Mapping[str, Any] | None = None) -> Trajectory:
+    """Integrate the Exudyn span with frames from its release.
+
+    Parameters
+    ----------
+    system : SpanFrameSystem
+    method : {"GeneralizedAlpha", "TrapezoidalIndex2"}
+    step, fine_step : float, optional
+        Steps after and inside the impact phase (:data:`reference.frame_system.IMPACT_PHASE_S`)
+        [s]; defaults the lumped frame's (:data:`multibody.frame_solve.DEFAULT_STEP`,
+        ``DEFAULT_FINE_STEP``).
+    t_end : float
+        End time [s].
+    timeout : float, optional
+        Wall-clock limit [s].
+    uf : {"symbolic", "python"}
+    options : mapping, optional
+        Exudyn timeIntegration settings by dotted path.
+
+    Returns
+    -------
+    Trajectory
+        The span's layout (module docstring); extras ``hinge_rotation_deg``,
+        ``hinge_torque_Nm`` (n_t, S n), ``frame_rotation_deg`` (n_t, S), the span's link and
+        support histories, and ``final_ode2`` for the static solve after the run.
+    """
+    check_choice("multibody method in the frame model", method, JOINT_METHODS, error=MethodError)
+    uf = check_choice("uf", uf, USER_FUNCTIONS, error=MethodError)
+    t_end = check_positive("t_end", t_end, unit="s", error=MethodError)
+    h = check_positive("step", DEFAULT_STEP if step is None else step, unit="s", error=MethodError)
+    h_fine = check_positive("fine_step", DEFAULT_FINE_STEP if fine_step is None else fine_step,
+                            unit="s", error=MethodError)
+    if timeout is not None:
+        timeout = check_positive("timeout", timeout, unit="s", error=MethodError)
+    options = dict(options or {})
+    started = time.perf_counter()
+    start = iced_state(system, uf)
+    model = build_span_frame(system, uf=uf)
+    _start_from(model, start)
+    build_s = time.perf_counter() - started
+    ss = span_dynamic_settings(method, "fixed", float("nan"), float("nan"), {},
+                               NEWTON_TOLERANCE_N)
+    # Full Newton, as the lumped frame's (multibody.frame_solve): a Jacobian per step keeps
+    # the joints' Lagrange multipliers, the clamp forces, clean.
+    ss.timeIntegration.newton.useModifiedNewton = False
+    apply_options(ss.timeIntegration, options)
+    phases, periods = _phases(system, t_end, h_fine, h)
+    sensors = ss.solution.sensors
+
+    def before_phase(t: float) -> None:
+        model.chains.set_node_values(*system.chains.node_values_at(t))
+        sensors.writePeriod = periods[t]
+    sensors.writePeriod = periods[0.0]
+    status, message, stats, wall = run_phases(model, ss, phases, timeout, guard=False,
+                                              before_phase=before_phase)
+    times, coords, vels, _, extras = sensor_histories(model.chains)
+    forces, frame_extras = _frame_histories(model, len(times))
+    extras.update(frame_extras)
+    extras["final_ode2"] = np.asarray(model.mbs.systemData.GetODE2Coordinates(), dtype=float)
+    status, message = final_status(status, message, times, coords, forces, t_end,
+                                   "clamp force")
+    settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h, "fine_step": h_fine,
+                                "impact_phase_end": min(IMPACT_PHASE_S, t_end)}
+    if options:
+        settings["options"] = options
+    if timeout is not None:
+        settings["timeout"] = timeout
+    stats = {**solver_stats(**stats), "build_s": build_s, "samples": int(len(times))}
+    return Trajectory(engine="multibody", method=method, settings=settings, times=times,
+                      coordinates=coords, velocities=vels, member_forces=forces, status=status,
+                      message=message, stats=stats, wall_time_s=wall, extras=extras)
+
+
+def static_span_frame(system: SpanFrameSystem, trajectory: Trajectory, *,
+                      uf: str = "symbolic") -> StaticResult:
+    """The static equilibrium after the run (§8) by Exudyn's static solver, from its end state.
+
+    Returns
+    -------
+    StaticResult
+        ``coordinates``: the chains' node displacements (3n(N-1),) [m]; ``forces``: the clamp
+        joints' force magnitudes there (S n,) [N].
+    """
+    model = build_span_frame(system, uf=uf)
+    chains = system.chains
+    model.chains.set_node_values(chains.mass, chains.weight, chains.dashpot, chains.drag)
+    _start_from(model, np.asarray(trajectory.extras["final_ode2"], dtype=float))
+    try:
+        _solve_static(model)
+    except StaticSolveError as exc:
+        return StaticResult(None, None, str(exc))
+    q = model.chains.current_coordinates()
+    forces = np.array([np.linalg.norm(np.ravel(model.mbs.GetObjectOutput(
+        j, exu.OutputVariableType.Force))[:2]) for spacer in model.frames
+        for j in spacer.clamp_joints])
+    if not np.all(np.isfinite(q)):
+        return StaticResult(None, None, "Exudyn's static solver returned a non-finite state")
+    return StaticResult(q, forces, "converged")
+
