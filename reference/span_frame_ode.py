@@ -35,6 +35,7 @@ from scipy import sparse
 from reference.frame_ode import body_forces, body_mass_matrix, clamp_points, hinge_torque, kinematics
 from reference.span_frame_system import SpanFrameSystem
 from reference.span_ode import SpanEquations, link_kinematics, link_law, nodal_forces
+from reference.span_ode import energy as span_energy
 
 
 @dataclass(frozen=True)
@@ -241,3 +242,32 @@ def _chain_force_pattern(eq: SpanEquations) -> sparse.csr_matrix:
     pattern = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(dof, dof))
     pattern.data[:] = 1.0
     return pattern
+
+
+def energy(eqf: SpanFrameEquations, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Kinetic plus potential energy of chains and frames [J]; broadcasts over time.
+
+    The chains' (:func:`reference.span_ode.energy` of the node state: every node's kinetic
+    energy, links, strings, the nodes' weights) plus the frames': the kinetic energy of frame
+    and arms, 1/2 u^T M_0 u with M_0 the mass matrix without pinned masses (the pinned nodes
+    are the chains'), their weights -m g z (z down), and the hinges' elastomer and stop.  With
+    every damping constant zero this is conserved, which the tests use.
+    """
+    frame = eqf.system.frame
+    q_full, v_full, moved = _chain_state(eqf, q, u)
+    chains = span_energy(eqf.chain_equations, q_full, v_full)
+    _, fq = eqf.split(q)
+    _, fu = eqf.split(u)
+    bodies = body_mass_matrix(frame, fq, np.zeros_like(eqf.node_mass), moved)
+    kinetic = 0.5 * np.einsum("...si,...sij,...sj->...", fu, bodies, fu)
+    h, _, e, _ = moved
+    a, g = frame.arm_length, frame.gravity
+    centre_z = eqf.system.station_centres[:, 1] + fq[..., 1]                  # (..., S)
+    arm_z = centre_z[..., None] + h[..., 1] + (a / 2) * e[..., 1]             # (..., S, n)
+    gravity = -g * np.sum(frame.frame_mass * centre_z + frame.arm_mass * np.sum(arm_z, axis=-1),
+                          axis=-1)
+    psi = fq[..., 3:] - fq[..., 2:3]
+    past = np.maximum(np.abs(psi) - frame.block_angle, 0.0)
+    hinges = np.sum(0.5 * frame.hinge_stiffness * psi**2 + 0.5 * frame.stop_stiffness * past**2,
+                    axis=(-2, -1))
+    return chains + kinetic + gravity + hinges

@@ -16,8 +16,8 @@ Output in the span's layout, so every span metric reads it: ``coordinates``/``ve
 the chains' node displacements from the iced statics of the bars model (n_t, 3n(N-1)),
 ``member_forces`` the clamp force |F_pin| on every clamped node (n_t, S n), station-major;
 extras as the span's (link tensions, support reactions) and the frame's (hinge rotation and
-torque per station and chain, the frames' rotation, the minimal coordinates for the static
-solve after the run).
+torque per station and chain, the frames' rotation, their minimal coordinates and velocities
+(n_t, S(n+3)), and the last minimal state for the static solve after the run).
 """
 
 from __future__ import annotations
@@ -157,6 +157,7 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
     extras = {"max_link_tension_N": max_tension, "min_link_tension_N": min_tension,
               "support_reactions_N": reactions, "hinge_rotation_deg": psi,
               "hinge_torque_Nm": torque, "frame_rotation_deg": phi,
+              "frame_coordinates": q_min[:, eqf.n_kept:], "frame_velocities": u_min[:, eqf.n_kept:],
               "final_minimal": y[-1].copy()}
     return Trajectory(engine="reference", method=method, settings=settings, times=times,
                       coordinates=coords, velocities=vels, member_forces=forces, status=status,
