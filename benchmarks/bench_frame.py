@@ -1,14 +1,17 @@
 """Benchmark of the spacer-damper frame (docs/model.md §15) against the bars, run by hand.
 
-``python benchmarks/bench_frame.py [--bundle quad] [--ice-mm 30] [--t-end 20] [--repeat 3]``
+``python benchmarks/bench_frame.py [--bundle quad] [--ice-mm 30] [--t-end 20] [--repeat 3]
+[--formulation lumped|span] [--segments N]``
 
 For each engine, the frame run and the bars run of the same scene, interleaved (bars, frame,
 bars, frame, ...) so that a drift of the machine's speed hits both alike; CPU time (this
 process) and wall time of the whole ``comparison.engines.run`` (build, integration, static
 solve), medians, and the frame/bars ratio of the medians.  Each engine at its default method in
 each model: the reference's LSODA for both, the multibody engine's DOPRI5 for the bars and
-GeneralizedAlpha for the frame (its explicit integrators do not take joints).  The lumped
-formulation only: the span formulation does not take the frame yet.
+GeneralizedAlpha for the frame (its explicit integrators do not take joints); in the span
+formulation the reference's Radau for both.  ``--formulation span`` runs the span of
+docs/model.md §13 with bars or with a frame at every station (§15.4 of docs/model.md), with
+``--segments`` links per chain (default the scene's, 20).
 """
 
 from __future__ import annotations
@@ -43,11 +46,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--t-end", type=float, default=20.0)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--engine", action="append", choices=("reference", "multibody"))
+    p.add_argument("--formulation", choices=("lumped", "span"), default="lumped")
+    p.add_argument("--segments", type=int)
     args = p.parse_args(argv)
-    base = preset(args.bundle).with_({"ice.thickness": args.ice_mm / 1000.0})
+    base = preset(args.bundle).with_({"ice.thickness": args.ice_mm / 1000.0,
+                                      "model.formulation": args.formulation})
+    if args.segments is not None:
+        base = base.with_({"span.segments": args.segments})
     scenes = {"bars": base, "frame": base.with_({"spacer.model": "frame"})}
-    print(f"{args.bundle} {args.ice_mm:g} mm, t_end {args.t_end:g} s, median of {args.repeat} "
-          "(interleaved after one warm-up each)")
+    print(f"{args.bundle} {args.ice_mm:g} mm, {args.formulation}, t_end {args.t_end:g} s, "
+          f"median of {args.repeat} (interleaved after one warm-up each)")
     print(f"{'engine':<10} {'model':<6} {'method':<18} {'CPU [s]':>9} {'wall [s]':>9} "
           f"{'peak force [N]':>15}")
     for engine in args.engine or ("reference", "multibody"):

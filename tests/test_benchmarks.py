@@ -35,6 +35,14 @@ def test_bench_frame(capsys):
     assert "reference  frame/bars" in out and "multibody  frame/bars" in out
 
 
+def test_bench_frame_on_the_span(capsys):
+    bench = _load("bench_frame")
+    assert bench.main(["--t-end", "0.005", "--repeat", "1", "--formulation", "span",
+                       "--segments", "4", "--bundle", "twin"]) == 0
+    out = capsys.readouterr().out
+    assert "span" in out and "reference  frame/bars" in out and "multibody  frame/bars" in out
+
+
 def test_bench_lsoda(capsys):
     _load("bench_lsoda").main(["--repeats", "1", "--bundle", "twin", "--t-end", "0.2"])
     out = capsys.readouterr().out
