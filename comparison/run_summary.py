@@ -24,8 +24,11 @@ def run_title(scene) -> str:
     """``"Drake (ACSR 26/7), span 250 m: twin bundle, ice 25 mm, lumped"``: the line of every
     figure, naming the formulation its numbers come from."""
     form = scene["model.formulation"]
+    spacer = "frames" if scene["spacer.model"] == "frame" else "spacers"
     if form == "span":
-        form = f"span, {scene['span.segments']} links, spacers at {_fractions(scene)} L"
+        form = f"span, {scene['span.segments']} links, {spacer} at {_fractions(scene)} L"
+    elif scene["spacer.model"] == "frame":
+        form = "lumped, frame spacer"
     return (f"{line_label(scene)}: {scene.bundle} bundle, ice "
             f"{scene['ice.thickness'] * 1000:g} mm, {form}")
 

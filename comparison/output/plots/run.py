@@ -115,6 +115,8 @@ def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str
     rated = scene.get("spacer.rated_load")
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.4))
     colors = plt.get_cmap("tab10").colors
+    # The frame's force columns are the pins' forces on the conductors, magnitudes (§15).
+    clamps = all("clamp" in lab for lab in h.member_labels) and bool(h.member_labels)
     for col, t_max in enumerate((IMPACT_WINDOW_S, end)):
         shown = h.times <= t_max
         t = h.times[shown]
@@ -127,15 +129,15 @@ def plot_run_history(h: Histories, path: Path, *, title: str, scene: Mapping[str
         ax = axes[1, col]
         for k, lab in enumerate(h.member_labels):
             ax.plot(t, h.member_forces[shown, k] / 1000.0, color=colors[k % len(colors)],
-                    linewidth=1.1, label=f"member {lab}")
+                    linewidth=1.1, label=lab if clamps else f"member {lab}")
         if rated is not None:
             _limit_lines(ax, rated / 1000.0, h.member_forces[shown] / 1000.0,
                          f"rated load ±{rated / 1000:g} kN")
-        ax.set_ylabel("member force [kN] (tension +)")
+        ax.set_ylabel("clamp force |F_pin| [kN]" if clamps else "member force [kN] (tension +)")
         span = (f"impact window, 0-{IMPACT_WINDOW_S:g} s" if col == 0 else
                 f"0-{end:.3g} s (until the decay; run ends at {h.times[-1]:g} s)")
         axes[0, col].set_title(f"rotation, {span}", fontsize=10)
-        axes[1, col].set_title(f"member forces, {span}", fontsize=10)
+        axes[1, col].set_title(f"{'clamp' if clamps else 'member'} forces, {span}", fontsize=10)
         for row in range(2):
             axes[row, col].set_xlabel("time t [s]")
             axes[row, col].set_xlim(0.0, t_max)
