@@ -271,9 +271,45 @@ def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", 
                       message=message, stats=stats, wall_time_s=wall, extras=extras)
 
 
+RELAXATION_PHASES = ((20.0, 0.05), (100.0, 1.0))
+"""(duration [s], step [s]) of the dynamic relaxation that finds the static state after a run
+when Exudyn's static solver does not (:func:`static_span_frame`)."""
+RELAXED_VELOCITY = 1e-8
+"""Largest |velocity| of an accepted relaxed state [m/s, rad/s]."""
+
+
+def _relax(model: SpanFrameModel) -> None:
+    """Bring the model to rest with GeneralizedAlpha at full numerical damping (rho_inf = 0) and
+    long steps: each step is a Newton solve on the stiffness plus a mass term M/(beta h^2),
+    which keeps it well posed where the static Newton diverges, and the damping empties every
+    mode; the rest state is the static one."""
+    ss = span_dynamic_settings("GeneralizedAlpha", "fixed", float("nan"), float("nan"), {},
+                               NEWTON_TOLERANCE_N)
+    ss.timeIntegration.generalizedAlpha.spectralRadius = 0.0
+    ss.solution.sensors.active = False
+    ti = ss.timeIntegration
+    start = 0.0
+    with quiet():
+        for duration, step in RELAXATION_PHASES:
+            ti.startTime, ti.endTime = start, start + duration
+            ti.numberOfSteps = int(round(duration / step))
+            model.mbs.SolveDynamic(ss, updateInitialValues=True)
+            start += duration
+    fastest = float(np.max(np.abs(model.mbs.systemData.GetODE2Coordinates_t())))
+    if not fastest <= RELAXED_VELOCITY:
+        raise StaticSolveError(f"dynamic relaxation did not come to rest: |velocity| {fastest:.3g} "
+                               f"> {RELAXED_VELOCITY:g}")
+
+
 def static_span_frame(system: SpanFrameSystem, trajectory: Trajectory, *,
                       uf: str = "symbolic") -> StaticResult:
-    """The static equilibrium after the run (§8) by Exudyn's static solver, from its end state.
+    """The static equilibrium after the run (§8) by Exudyn, from the run's end state.
+
+    Exudyn's static solver first; where its Newton diverges (twin 30 mm after 10 s: the residual
+    falls from 563 N to 0.035 N in one step and then grows 2.2 times a step, with full or
+    modified Newton, load steps, the ODE2 stabiliser or a system-wide numerical Jacobian), a
+    dynamic relaxation by Exudyn's own GeneralizedAlpha (:func:`_relax`), accepted when every
+    velocity is below :data:`RELAXED_VELOCITY`.
 
     Returns
     -------
@@ -284,11 +320,17 @@ def static_span_frame(system: SpanFrameSystem, trajectory: Trajectory, *,
     model = build_span_frame(system, uf=uf)
     chains = system.chains
     model.chains.set_node_values(chains.mass, chains.weight, chains.dashpot, chains.drag)
-    _start_from(model, np.asarray(trajectory.extras["final_ode2"], dtype=float))
+    end = np.asarray(trajectory.extras["final_ode2"], dtype=float)
+    _start_from(model, end)
     try:
         _solve_static(model)
-    except StaticSolveError as exc:
-        return StaticResult(None, None, str(exc))
+    except StaticSolveError:
+        _start_from(model, end)
+        try:
+            _relax(model)
+        except (StaticSolveError, exu.SolverError) as exc:
+            return StaticResult(None, None, f"Exudyn's static solver and a dynamic relaxation "
+                                            f"failed: {exc}")
     q = model.chains.current_coordinates()
     forces = np.array([np.linalg.norm(np.ravel(model.mbs.GetObjectOutput(
         j, exu.OutputVariableType.Force))[:2]) for spacer in model.frames
@@ -296,4 +338,3 @@ def static_span_frame(system: SpanFrameSystem, trajectory: Trajectory, *,
     if not np.all(np.isfinite(q)):
         return StaticResult(None, None, "Exudyn's static solver returned a non-finite state")
     return StaticResult(q, forces, "converged")
-
