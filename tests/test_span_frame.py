@@ -166,3 +166,21 @@ def test_an_explicit_exudyn_method_is_refused_before_any_run(tmp_path):
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "GeneralizedAlpha" in lines[0] and "Traceback" not in done.stderr
+
+
+def test_the_relaxed_static_state_is_the_references_static_state():
+    # The multibody static after a run may come from a dynamic relaxation (Exudyn's static
+    # Newton diverges from some end states): from the release, relaxed to rest, it must be the
+    # equilibrium the reference's own Newton finds after the shed.
+    pytest.importorskip("exudyn")
+    import multibody.span_frame as mb
+    from reference.span_frame_solve import _static
+    system = _system("twin")
+    model = mb.build_span_frame(system)
+    mb._start_from(model, mb.iced_state(system))
+    mb._relax(model)
+    relaxed = model.chains.current_coordinates()
+    q = _static(system, iced_equilibrium(system))
+    reference, _ = chain_state(SpanFrameEquations(system), q, np.zeros_like(q))
+    assert np.max(np.abs(reference)) > 0.1                   # the shed moved the span [m]
+    np.testing.assert_allclose(relaxed, reference, atol=1e-6)
