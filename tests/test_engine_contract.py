@@ -125,14 +125,16 @@ def test_formulation_is_lumped_while_scenes_name_none():
     assert formulation_of(preset("quad")) == "lumped"
     assert formulation_of(preset("quad").with_({"model.formulation": "span"})) == "span"
     assert formulation_of(preset("quad").with_({"spacer.model": "frame"})) == "lumped-frame"
-    assert list(FORMULATIONS) == ["lumped", "span", "lumped-frame"]
+    span_frame = preset("quad").with_({"model.formulation": "span", "spacer.model": "frame"})
+    assert formulation_of(span_frame) == "span-frame"
+    assert list(FORMULATIONS) == ["lumped", "span", "lumped-frame", "span-frame"]
 
 
-def test_a_spacer_model_no_formulation_takes_is_refused_not_run_as_bars():
-    # Until a formulation selects it, span + frame must not fall back to the span's bars.
+def test_a_spacer_model_no_formulation_takes_is_refused_not_run_as_bars(monkeypatch):
+    # Without a formulation that selects it, span + frame must not fall back to the span's
+    # bars: the registry without its span-frame entry refuses the scene.
+    monkeypatch.delitem(FORMULATIONS, "span-frame")
     scene = preset("quad").with_({"model.formulation": "span", "spacer.model": "frame"})
-    if "span-frame" in FORMULATIONS:
-        pytest.skip("the span formulation takes the frame")
     with pytest.raises(EngineError, match="no formulation takes model.formulation = 'span', "
                                           "spacer.model = 'frame'"):
         formulation_of(scene)

@@ -401,7 +401,8 @@ def test_eigenvalues_match_closed_form_linearisation(system, default_run):
 # ------------------------------------------------------------------ independence
 
 ALLOWED_REFERENCE = {"reference.scene", "reference.cable", "reference.lumping", "reference.result",
-                     "reference.common", "reference.sampling", "reference.frame_system"}
+                     "reference.common", "reference.sampling", "reference.frame_system",
+                     "reference.span_frame_system"}
 
 
 def test_multibody_imports_only_shared_reference_modules():
