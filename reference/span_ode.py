@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
-from reference.ode import spacer_law
+from reference.ode import spacer_force, spacer_law
 from reference.span_system import SpanSystem
 
 
@@ -56,27 +56,124 @@ class SpanEquations:
         incidence[s.members[:, 0], np.arange(len(s.members))] = 1.0
         incidence[s.members[:, 1], np.arange(len(s.members))] = -1.0
         setattr_(self, "incidence", incidence)
+        # Member k = (a, b) spans node b minus node a: row k of this (m, n) matrix.
+        difference = np.zeros((len(s.members), n))
+        difference[np.arange(len(s.members)), s.members[:, 1]] = 1.0
+        difference[np.arange(len(s.members)), s.members[:, 0]] = -1.0
+        setattr_(self, "member_difference", difference)
         setattr_(self, "link_pattern", _link_pattern(n, segments))
         setattr_(self, "member_pattern", _member_pattern(free, s.members, s.stations))
         setattr_(self, "diagonal", np.arange(s.n_dof))
-        # Work arrays of the right-hand side: every node of every chain, supports in place.
+        # Work arrays of the right-hand side: positions (0) and velocities (1) of every node of
+        # every chain, the supports in place (at rest), and the links' differences.
         setattr_(self, "node_shape", (n, free, 3))
         setattr_(self, "free_static", s.free_static_positions.copy())
-        setattr_(self, "node_positions", s.static_positions.copy())
-        setattr_(self, "node_velocities", np.zeros_like(s.static_positions))
+        node_states = np.zeros((2,) + s.static_positions.shape)
+        node_states[0] = s.static_positions
+        setattr_(self, "node_states", node_states)
+        setattr_(self, "link_differences", np.empty((2, n, segments, 3)))
+        setattr_(self, "link_products", np.empty((2, n, segments, 3)))
+        setattr_(self, "ones3", np.ones(3))  # @ ones3: the cheapest sum over the last axis
         setattr_(self, "rest_length_column", s.rest_length[:, None])
         setattr_(self, "member_scale_column", s.member_scale[:, None])
-        # Rows of the flattened node array (chain-major, N+1 nodes per chain) at each member's
-        # two ends, shape (m, S).
-        station_rows = np.array(s.stations)[None, :]
-        setattr_(self, "member_start", s.members[:, :1] * (segments + 1) + station_rows)
-        setattr_(self, "member_end", s.members[:, 1:] * (segments + 1) + station_rows)
+        # The same per member of every station, station-major (the Jacobian's order).
+        setattr_(self, "rest_length_stations", np.tile(s.rest_length, len(s.stations)))
+        setattr_(self, "member_scale_stations", np.tile(s.member_scale, len(s.stations)))
         # Strings (chain-major, then junction): node index, free index, DOF base.
         junctions = np.array(s.string_nodes, dtype=int)
         setattr_(self, "string_rows", junctions)
         setattr_(self, "string_free", junctions - 1)
         string_dof = (3 * free * np.arange(n)[:, None] + 3 * (junctions[None, :] - 1)).ravel()
         setattr_(self, "string_pattern", _pattern(np.full(len(string_dof), -1), string_dof))
+        # The Jacobian's entries, in a fixed order (dF/dq: links, members, strings; dF/dv:
+        # links, members, the diagonal cable damping), each a signed entry of one element's
+        # 3x3 block; their sparse matrices are assembled once here and refilled per call.
+        patterns = (self.link_pattern, self.member_pattern, self.string_pattern)
+        counts = (n * segments, len(s.members) * len(s.stations), n * len(junctions))
+        gather_q, sign_q = _gather(patterns, counts)
+        gather_v, sign_v = _gather(patterns[:2], counts[:2])
+        setattr_(self, "stiffness_gather", (gather_q, sign_q))
+        setattr_(self, "damping_gather", (gather_v, sign_v))
+        rows_q = np.concatenate([p.rows for p in patterns])
+        cols_q = np.concatenate([p.cols for p in patterns])
+        rows_v = np.concatenate([self.link_pattern.rows, self.member_pattern.rows, self.diagonal])
+        cols_v = np.concatenate([self.link_pattern.cols, self.member_pattern.cols, self.diagonal])
+        setattr_(self, "stiffness_entries", (rows_q, cols_q))
+        setattr_(self, "damping_entries", (rows_v, cols_v))
+        dof = s.n_dof
+        setattr_(self, "stiffness_assembly", FixedPattern(rows_q, cols_q, (dof, dof), "csr"))
+        setattr_(self, "damping_assembly", FixedPattern(rows_v, cols_v, (dof, dof), "csr"))
+        # d(dy/dt)/dy = [[0, I], [M^-1 dF/dq, M^-1 dF/dv]]: the identity's entries first.
+        setattr_(self, "jacobian_assembly", FixedPattern(
+            np.concatenate([self.diagonal, dof + rows_q, dof + rows_v]),
+            np.concatenate([dof + self.diagonal, cols_q, dof + cols_v]), (2 * dof, 2 * dof),
+            "csc"))
+        setattr_(self, "stiffness_row_mass", self.inv_mass[rows_q])
+        setattr_(self, "damping_row_mass", self.inv_mass[rows_v])
+
+
+@dataclass(frozen=True)
+class FixedPattern:
+    """A sparse matrix of fixed structure, refilled from a fixed list of (row, col) entries.
+
+    The entries may repeat a position (their values are added, as scipy's COO conversion
+    does); the structure (canonical: sorted, no duplicates) is computed once, each refill is
+    one ``bincount`` and a matrix built from its arrays without sorting or summing again.
+
+    Parameters
+    ----------
+    rows, cols : numpy.ndarray of int
+        Position of every entry.
+    shape : tuple of int
+    fmt : {"csr", "csc"}
+    """
+
+    rows: np.ndarray
+    cols: np.ndarray
+    shape: tuple[int, int]
+    fmt: str
+
+    def __post_init__(self) -> None:
+        major, minor = (self.rows, self.cols) if self.fmt == "csr" else (self.cols, self.rows)
+        n_major = self.shape[0] if self.fmt == "csr" else self.shape[1]
+        n_minor = self.shape[1] if self.fmt == "csr" else self.shape[0]
+        keys, slot = np.unique(np.asarray(major, dtype=np.int64) * n_minor + minor,
+                               return_inverse=True)
+        object.__setattr__(self, "slot", slot.ravel())
+        object.__setattr__(self, "indices", (keys % n_minor).astype(np.int32))
+        object.__setattr__(self, "indptr", np.searchsorted(
+            keys // n_minor, np.arange(n_major + 1)).astype(np.int32))
+
+    @property
+    def nnz(self) -> int:
+        """Stored entries of the assembled matrix."""
+        return len(self.indices)
+
+    def data(self, values: np.ndarray) -> np.ndarray:
+        """The assembled matrix's data array from one value per entry."""
+        return np.bincount(self.slot, weights=values, minlength=self.nnz)
+
+    def matrix(self, values: np.ndarray):
+        """The assembled scipy matrix of one value per entry."""
+        kind = sparse.csr_matrix if self.fmt == "csr" else sparse.csc_matrix
+        return kind((self.data(values), self.indices, self.indptr), shape=self.shape)
+
+
+def _gather(patterns, counts) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices into the stacked 3x3 blocks of the patterns' elements (the patterns'
+    elements one after the other, ``counts`` of them each) and the sign of every entry, in
+    the order of the patterns' ``rows``."""
+    gather, signs = [], []
+    first = 0
+    for pattern, count in zip(patterns, counts):
+        for keep, sign in zip(pattern.select, pattern.sign):
+            index = 9 * (first + keep)[:, None] + np.arange(9)[None, :]
+            gather.append(index.ravel())
+            signs.append(np.full(index.size, sign))
+        first += count
+    if not gather:
+        return np.zeros(0, dtype=int), np.zeros(0)
+    return np.concatenate(gather), np.concatenate(signs)
 
 
 def _block(rows_base: np.ndarray, cols_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -291,41 +388,44 @@ def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Force on every free-node coordinate (gravity included) [N], shape (3n(N-1),).
 
     The hot path of every integrator: one state, written into preallocated node arrays with
-    the supports in place (the broadcasting helpers above cost more than the arithmetic).
+    the supports in place, positions and velocities side by side so that each difference,
+    product and sum over (x, y, z) is one operation for both (the broadcasting helpers above
+    cost more than the arithmetic).
     """
     s = eq.system
-    pos, vel = eq.node_positions, eq.node_velocities
-    pos[:, 1:-1] = eq.free_static + q.reshape(eq.node_shape)
-    vel[:, 1:-1] = v.reshape(eq.node_shape)
-    d = pos[:, 1:] - pos[:, :-1]
-    dv = vel[:, 1:] - vel[:, :-1]
-    length = np.sqrt(np.einsum("ijk,ijk->ij", d, d))
-    e = d / length[..., None]
-    tension = (s.link_stiffness * (length - s.link_length)
-               + s.link_damping * np.einsum("ijk,ijk->ij", e, dv))
+    nodes = eq.node_states
+    np.add(eq.free_static, q.reshape(eq.node_shape), out=nodes[0, :, 1:-1])
+    nodes[1, :, 1:-1] = v.reshape(eq.node_shape)
+    d = np.subtract(nodes[:, :, 1:], nodes[:, :, :-1], out=eq.link_differences)
+    sums = np.multiply(d, d[0], out=eq.link_products) @ eq.ones3  # |d|^2 and d.dv per link
+    length = np.sqrt(sums[0])
+    # T / length, T = (EA/l_0)(length - l_0) + c_ax e.dv, e = d / length.
+    ratio = (s.link_stiffness * (length - s.link_length)
+             + s.link_damping * (sums[1] / length)) / length
     if s.tension_only:
-        tension[length <= s.link_length] = 0.0
-    pull = tension[..., None] * e  # force of each link on its start node
+        ratio[length <= s.link_length] = 0.0
+    pull = ratio[..., None] * d[0]  # force of each link on its start node
     forces = pull[:, 1:] - pull[:, :-1]  # free node k: link k+1 starts, link k ends there
     if len(s.members):  # the single conductor (docs/model.md §16) has no spacer
-        at = eq.stations
-        flat_pos, flat_vel = pos.reshape(-1, 3), vel.reshape(-1, 3)
-        dm = flat_pos[eq.member_end] - flat_pos[eq.member_start]  # (m, S, 3)
-        dvm = flat_vel[eq.member_end] - flat_vel[eq.member_start]
-        mlength = np.sqrt(np.einsum("ijk,ijk->ij", dm, dm))
-        em = dm / mlength[..., None]
-        fs, _ = spacer_law(s, mlength - eq.rest_length_column, eq.member_scale_column)
-        member_pull = (fs + s.spacer_damping * np.einsum("ijk,ijk->ij", em, dvm))[..., None] * em
+        at = nodes[:, :, eq.stations].reshape(2, s.n, -1)  # (2, n, S*3)
+        dm = (eq.member_difference @ at).reshape(2, len(s.members), -1, 3)  # (2, m, S, 3)
+        msums = (dm * dm[0]) @ eq.ones3
+        mlength = np.sqrt(msums[0])
+        fs = spacer_force(s, mlength - eq.rest_length_column, None, eq.member_scale_column)
+        member_pull = ((fs + s.spacer_damping * (msums[1] / mlength)) / mlength)[..., None] * dm[0]
         # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
-        forces[:, at - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(
-            s.n, len(at), 3)
+        forces[:, eq.stations - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)
+                                       ).reshape(s.n, len(eq.stations), 3)
     if len(eq.string_rows):  # a string pulls its junction towards the tower point
-        ds = pos[:, eq.string_rows] - s.string_anchor
-        sl = np.sqrt(np.einsum("ijk,ijk->ij", ds, ds))
+        ds = nodes[0][:, eq.string_rows] - s.string_anchor
+        sl = np.sqrt((ds * ds) @ eq.ones3)
         st = s.string_stiffness * (sl - s.string_length)
         st[sl <= s.string_length] = 0.0
         forces[:, eq.string_free] -= (st / sl)[..., None] * ds
-    return forces.ravel() + eq.gravity_force - (eq.viscous + eq.aero * np.abs(v)) * v
+    forces = forces.reshape(-1)
+    forces += eq.gravity_force
+    forces -= (eq.viscous + eq.aero * np.abs(v)) * v
+    return forces
 
 
 def rhs(t: float, y: np.ndarray, eq: SpanEquations) -> np.ndarray:
@@ -341,7 +441,10 @@ def rhs(t: float, y: np.ndarray, eq: SpanEquations) -> np.ndarray:
     """
     dof = eq.system.n_dof
     q, v = y[:dof], y[dof:]
-    return np.concatenate([v, nodal_forces(eq, q, v) * eq.inv_mass])
+    out = np.empty(2 * dof)
+    out[:dof] = v
+    np.multiply(nodal_forces(eq, q, v), eq.inv_mass, out=out[dof:])
+    return out
 
 
 def _element_blocks(stiffness, damping, force, e, length, dv):
@@ -349,64 +452,79 @@ def _element_blocks(stiffness, damping, force, e, length, dv):
 
     For a two-node element with force ``F = F_el(length) + c e.dv`` on the start node along e:
     ``K = F_el' e e^T + c e ((I - e e^T) dv)^T / length + F (I - e e^T)/length``,
-    ``C = c e e^T``.  Arrays over elements; stiffness F_el' and force F per element, c a scalar
-    or one per element (a slack tension-only link has c = 0).
+    ``C = c e e^T``.  Arrays over elements (E,); stiffness F_el', damping c and force F per
+    element (a slack tension-only link has c = 0).
     """
-    eet = e[..., :, None] * e[..., None, :]
+    eet = e[:, :, None] * e[:, None, :]
     proj = np.eye(3) - eet
-    proj_dv = np.einsum("...ij,...j->...i", proj, dv)
-    c = np.asarray(damping)[..., None, None]
-    k = (stiffness[..., None, None] * eet
-         + c * e[..., :, None] * proj_dv[..., None, :] / length[..., None, None]
-         + force[..., None, None] * proj / length[..., None, None])
-    return k, c * eet
+    across = dv - e * (e * dv).sum(axis=-1, keepdims=True)  # (I - e e^T) dv
+    inv_length = 1.0 / length
+    k = (stiffness[:, None, None] * eet
+         + (damping * inv_length)[:, None, None] * e[:, :, None] * across[:, None, :]
+         + (force * inv_length)[:, None, None] * proj)
+    return k, damping[:, None, None] * eet
 
 
-def _scatter(pattern: _BlockPattern, blocks: np.ndarray) -> np.ndarray:
-    """Data of the four blocks per element, in the order of ``pattern.rows``."""
-    flat = blocks.reshape(-1, 9)
-    return np.concatenate([sign * flat[keep].ravel()
-                           for keep, sign in zip(pattern.select, pattern.sign)])
+def _element_state(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
+    """Every two-node element of the Jacobian's patterns in their order (links chain-major,
+    members station-major, strings): unit vectors e (E, 3), lengths [m], relative
+    velocities dv (E, 3) [m/s], tangent stiffness [N/m], dashpot [N s/m] and axial force [N]."""
+    s = eq.system
+    nodes = eq.node_states
+    np.add(eq.free_static, q.reshape(eq.node_shape), out=nodes[0, :, 1:-1])
+    nodes[1, :, 1:-1] = v.reshape(eq.node_shape)
+    d = nodes[:, :, 1:] - nodes[:, :, :-1]  # links: (2, n, N, 3), positions and velocities
+    at = nodes[:, :, eq.stations].reshape(2, s.n, -1)
+    dm = (eq.member_difference @ at).reshape(2, len(s.members), len(eq.stations), 3)
+    ds = nodes[0][:, eq.string_rows] - s.string_anchor
+    relative = np.concatenate([d[0].reshape(-1, 3), dm[0].swapaxes(0, 1).reshape(-1, 3),
+                               ds.reshape(-1, 3)])
+    motion = np.concatenate([d[1].reshape(-1, 3), dm[1].swapaxes(0, 1).reshape(-1, 3),
+                             np.zeros((ds.size // 3, 3))])
+    length = np.sqrt((relative * relative) @ eq.ones3)
+    e = relative / length[:, None]
+    rate = (e * motion) @ eq.ones3
+    links, members = d[0].size // 3, dm[0].size // 3
+    ll, lm, ls = length[:links], length[links:links + members], length[links + members:]
+    tension = link_law(s, ll, rate[:links])
+    # A slack tension-only link has neither spring nor dashpot: its blocks vanish.
+    taut = (ll > s.link_length) if s.tension_only else np.ones_like(ll, dtype=bool)
+    fs, tangent = spacer_law(s, lm - eq.rest_length_stations, eq.member_scale_stations)
+    string_taut = ls > s.string_length
+    stiffness = np.concatenate([np.where(taut, s.link_stiffness, 0.0), tangent,
+                                np.where(string_taut, s.string_stiffness, 0.0)])
+    damping = np.concatenate([np.where(taut, s.link_damping, 0.0),
+                              np.full(members, s.spacer_damping), np.zeros(len(ls))])
+    force = np.concatenate([tension, fs + s.spacer_damping * rate[links:links + members],
+                            np.where(string_taut, s.string_stiffness * (ls - s.string_length),
+                                     0.0)])
+    return e, length, motion, stiffness, damping, force
+
+
+def jacobian_entries(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
+    """Values of dF/dq and dF/dv at the entries ``eq.stiffness_entries``,
+    ``eq.damping_entries`` [N/m], [N s/m]."""
+    e, length, dv, stiffness, damping, force = _element_state(eq, q, v)
+    k, c = _element_blocks(stiffness, damping, force, e, length, dv)
+    (gather_q, sign_q), (gather_v, sign_v) = eq.stiffness_gather, eq.damping_gather
+    # Cable damping is diagonal: dashpot c_1' and the drag's slope 2 c_2' |v|.
+    damping_diagonal = eq.viscous + 2.0 * eq.aero * np.abs(v)
+    return (sign_q * k.reshape(-1)[gather_q],
+            np.concatenate([sign_v * c.reshape(-1)[gather_v], -damping_diagonal]))
 
 
 def force_jacobians(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
     """Analytic dF/dq and dF/dv of :func:`nodal_forces`, sparse CSR (3n(N-1))^2 [N/m, N s/m]."""
-    s = eq.system
-    dof = s.n_dof
-    e, length, rate, dv = link_kinematics(eq, q, v)
-    tension = link_law(s, length, rate)
-    # A slack tension-only link has neither spring nor dashpot: its blocks vanish.
-    taut = (length > s.link_length) if s.tension_only else np.ones_like(length, dtype=bool)
-    kl, cl = _element_blocks(np.where(taut, s.link_stiffness, 0.0),
-                             np.where(taut, s.link_damping, 0.0), tension, e, length, dv)
-    em, mlength, dl, mrate, mdv = member_kinematics(eq, q, v)
-    fs, tangent = spacer_law(s, dl, s.member_scale)
-    km, cm = _element_blocks(tangent, s.spacer_damping, fs + s.spacer_damping * mrate,
-                             em, mlength, mdv)
-    es, slength, stension = string_forces(eq, q)
-    ks, _ = _element_blocks(np.where(slength > s.string_length, s.string_stiffness, 0.0), 0.0,
-                            stension, es, slength, np.zeros_like(es))
-    lp, mp, sp = eq.link_pattern, eq.member_pattern, eq.string_pattern
-    rows = np.concatenate([lp.rows, mp.rows])
-    cols = np.concatenate([lp.cols, mp.cols])
-    kq = sparse.csr_matrix((np.concatenate([_scatter(lp, kl), _scatter(mp, km), _scatter(sp, ks)]),
-                            (np.concatenate([rows, sp.rows]), np.concatenate([cols, sp.cols]))),
-                           shape=(dof, dof))
-    # Cable damping is diagonal: dashpot c_1' and the drag's slope 2 c_2' |v|.
-    damping = eq.viscous + 2.0 * eq.aero * np.abs(v)
-    kv = sparse.csr_matrix((np.concatenate([_scatter(lp, cl), _scatter(mp, cm), -damping]),
-                            (np.concatenate([rows, eq.diagonal]),
-                             np.concatenate([cols, eq.diagonal]))), shape=(dof, dof))
-    return kq, kv
+    kq, kv = jacobian_entries(eq, q, v)
+    return eq.stiffness_assembly.matrix(kq), eq.damping_assembly.matrix(kv)
 
 
 def jacobian(t: float, y: np.ndarray, eq: SpanEquations) -> sparse.csc_matrix:
     """Analytic sparse d(dy/dt)/dy: [[0, I], [M^-1 dF/dq, M^-1 dF/dv]] (CSC)."""
     dof = eq.system.n_dof
-    kq, kv = force_jacobians(eq, y[:dof], y[dof:])
-    inv_m = sparse.diags(eq.inv_mass)
-    identity = sparse.identity(dof, format="csr")
-    return sparse.bmat([[None, identity], [inv_m @ kq, inv_m @ kv]], format="csc")
+    kq, kv = jacobian_entries(eq, y[:dof], y[dof:])
+    return eq.jacobian_assembly.matrix(
+        np.concatenate([np.ones(dof), eq.stiffness_row_mass * kq, eq.damping_row_mass * kv]))
 
 
 def jacobian_sparsity(eq: SpanEquations) -> sparse.csc_matrix:

@@ -22,6 +22,7 @@ from scipy.sparse.linalg import spsolve
 
 from reference.result import MethodError, Status, Trajectory
 from reference.sampling import sample_times
+from reference.span_banded import BandedRadau
 from reference.solve import finish_history, step_loop
 from reference.span_ode import (SpanEquations, energy, force_jacobians, jacobian,
                                 jacobian_sparsity, link_histories, member_forces, nodal_forces,
@@ -59,6 +60,14 @@ def check_method(method: str, jac: str = "analytic") -> tuple[type, bool]:
     if jac not in JACOBIANS:
         raise MethodError(f"jacobian {jac!r}: must be one of {', '.join(JACOBIANS)}")
     return METHODS[method]
+
+
+def _solver(eq: SpanEquations, method: str, jac: str) -> tuple[type, dict]:
+    """The solver class and its Jacobian options: Radau with the analytic Jacobian solves its
+    linear systems banded (:class:`reference.span_banded.BandedRadau`, the same steps)."""
+    if method == "Radau" and jac == "analytic":
+        return BandedRadau, {"equations": eq}
+    return METHODS[method][0], _jacobian_option(eq, method, jac)
 
 
 def _jacobian_option(eq: SpanEquations, method: str, jac: str) -> dict:
@@ -116,7 +125,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     status, message = None, ""
     for k, (t0, t1) in enumerate(zip(bounds[:-1], bounds[1:])):
         eq = SpanEquations(system.at(t0))
-        options = _jacobian_option(eq, method, jac) if implicit else {}
+        solver_class, options = _solver(eq, method, jac) if implicit else (solver_class, {})
         inner = grid[(grid > t0) & (grid < t1)]
         phase_grid = np.concatenate([[t0], inner, [t1]])
         left = None if timeout is None else timeout - wall

@@ -1,0 +1,192 @@
+"""scipy's Radau on the span ODE, its linear systems solved banded (docs/model.md §13).
+
+Every Newton iteration of Radau IIA solves ``(mu / h) I - J`` (one real, one complex shift mu);
+scipy factorises that 6n(N-1) matrix with SuperLU, rebuilt as a sparse sum per factorisation.
+The span Jacobian has the shape ``J = [[0, I], [A, B]]`` (A = M^-1 dF/dq, B = M^-1 dF/dv), so
+with c = mu / h the system ``[[cI, -I], [-A, cI - B]] [x; y] = [r; s]`` reduces to one half its
+size (the Schur complement of the cI block):
+
+    (c^2 I - c B - A) x = s + c r - B r,    y = c x - r,
+
+and ``c^2 I - c B - A`` has the pattern of the force Jacobian: banded once the coordinates are
+ordered node-major (node k of every chain together: links couple node k to k +- 1, spacer
+members the chains at one node, strings are diagonal), with half-bandwidth 3n + 2.  LAPACK's
+banded LU (``?gbtrf``, partial pivoting and solve ``?gbtrs``) then does the work in a few array
+operations.  The solution is SuperLU's to round-off (1e-11 relative, ``tests/test_span_speed.py``);
+as with any change of summation order, a Newton or step-size decision of Radau may then flip
+in its last bits, so a long run takes a few steps more or fewer and agrees with the SuperLU run
+to well inside the integration tolerance, not bit for bit.
+
+:class:`BandedRadau` is ``scipy.integrate.Radau`` with this factorisation in place of its
+``lu``/``solve_lu`` (the attributes its step reads; :func:`reference.span_solve.solve_span`
+uses it for ``method="Radau"`` with the analytic Jacobian).  The Jacobian it keeps is a
+:class:`BandedJacobian`, never a sparse matrix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import Radau
+from scipy.linalg import lapack
+
+from reference.span_ode import SpanEquations, jacobian, jacobian_entries
+
+
+class SpanBands:
+    """Node-major ordering and band positions of the Jacobian entries of one span system.
+
+    Parameters
+    ----------
+    eq : SpanEquations
+
+    Attributes
+    ----------
+    order : numpy.ndarray of int, shape (3n(N-1),)
+        ``x[order]`` is x node-major (coordinate index of every node-major position).
+    inverse : numpy.ndarray of int
+        ``x_node_major[inverse]`` is x in the span's chain-major order.
+    lower, upper : int
+        Sub- and super-diagonals of the node-major force Jacobian.
+    """
+
+    def __init__(self, eq: SpanEquations) -> None:
+        s = eq.system
+        n, free = s.n, s.n_free
+        self.eq = eq
+        self.dof = s.n_dof
+        node_major = np.arange(self.dof)
+        node, chain, axis = node_major // (3 * n), (node_major // 3) % n, node_major % 3
+        self.order = (chain * free + node) * 3 + axis
+        self.inverse = np.argsort(self.order)
+        # The same for a whole state (q, v): both halves node-major.
+        self.state_order = np.concatenate([self.order, self.dof + self.order])
+        self.state_inverse = np.argsort(self.state_order)
+        rows_q, cols_q = (self.inverse[k] for k in eq.stiffness_entries)
+        rows_v, cols_v = (self.inverse[k] for k in eq.damping_entries)
+        offsets = np.concatenate([rows_q - cols_q, rows_v - cols_v, [0]])
+        self.lower, self.upper = int(offsets.max()), int(-offsets.min())
+        lower, upper = self.lower, self.upper
+        # LAPACK band storage (Fortran order, flat index row + col * rows): entry (i, j) in
+        # row kl + ku + i - j of gbtrf's array (kl more rows for the LU's fill-in), in row
+        # ku + i - j of gbmv's.
+        self.factor_rows = 2 * lower + upper + 1
+        self.stiffness_position = lower + upper + rows_q - cols_q + cols_q * self.factor_rows
+        self.damping_position = lower + upper + rows_v - cols_v + cols_v * self.factor_rows
+        # B again by diagonals, for B x = sum over k of diagonal_k * x[i + offset_k] without
+        # BLAS (its banded product gbmv goes multi-threaded at these sizes, and its idle
+        # threads then spin on a busy machine); entries past the matrix's edge are zero,
+        # their columns clipped into it.
+        offsets = np.arange(-lower, upper + 1)
+        self.diagonals = len(offsets)
+        self.diagonal_position = (cols_v - rows_v + lower) * self.dof + rows_v
+        self.product_columns = np.clip(np.arange(self.dof)[None, :] + offsets[:, None], 0,
+                                       self.dof - 1)
+        self.stiffness_mass = eq.stiffness_row_mass
+        self.damping_mass = eq.damping_row_mass
+
+    def jacobian(self, y: np.ndarray) -> "BandedJacobian":
+        """A and B of the Jacobian at state y, in band storage."""
+        dof, size = self.dof, self.factor_rows * self.dof
+        kq, kv = jacobian_entries(self.eq, y[:dof], y[dof:])
+        stiffness = np.bincount(self.stiffness_position, weights=self.stiffness_mass * kq,
+                                minlength=size)
+        damping = self.damping_mass * kv
+        return BandedJacobian(
+            self, stiffness.reshape((self.factor_rows, dof), order="F"),
+            np.bincount(self.damping_position, weights=damping,
+                        minlength=size).reshape((self.factor_rows, dof), order="F"),
+            np.bincount(self.diagonal_position, weights=damping,
+                        minlength=self.diagonals * dof).reshape(self.diagonals, dof))
+
+
+class BandedJacobian:
+    """A = M^-1 dF/dq and B = M^-1 dF/dv of one state, node-major: both in LAPACK's gbtrf
+    storage (the LU's fill-in rows zero), B also by diagonals (:class:`SpanBands`)."""
+
+    def __init__(self, bands: SpanBands, stiffness: np.ndarray, damping: np.ndarray,
+                 damping_diagonals: np.ndarray) -> None:
+        self.bands = bands
+        self.stiffness = stiffness
+        self.damping = damping
+        self.damping_diagonals = damping_diagonals
+
+    def factor(self, c) -> "BandedFactor":
+        """LU of c^2 I - c B - A for a real or complex shift c [1/s]."""
+        bands = self.bands
+        lower, upper = bands.lower, bands.upper
+        real = np.isrealobj(c)
+        matrix = -self.stiffness if real else self.stiffness * (-1.0 + 0.0j)
+        matrix -= c * self.damping
+        matrix[lower + upper] += c * c
+        lu, pivots, info = (lapack.dgbtrf if real else lapack.zgbtrf)(matrix, lower, upper,
+                                                                      overwrite_ab=1)
+        if info > 0:  # as scipy's splu, the one factorisation Radau's lu would have done
+            raise RuntimeError("Factor is exactly singular")
+        return BandedFactor(self, c, lu, pivots, lapack.dgbtrs if real else lapack.zgbtrs)
+
+
+class BandedFactor:
+    """The factorised ``c I - J`` of one shift: :meth:`solve` as ``SuperLU.solve``
+    (``gbtrs`` LAPACK's solve of the shift's type)."""
+
+    def __init__(self, jac: BandedJacobian, c, lu, pivots, gbtrs) -> None:
+        self.jac, self.c, self.lu, self.pivots, self.gbtrs = jac, c, lu, pivots, gbtrs
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """x with (c I - J) x = b, b of length 6n(N-1) in the span's state order."""
+        bands, c = self.jac.bands, self.c
+        r, s = b[bands.state_order].reshape(2, bands.dof)  # node-major halves
+        damping_r = (self.jac.damping_diagonals * r[bands.product_columns]).sum(axis=0)
+        x, _ = self.gbtrs(self.lu, bands.lower, bands.upper, s + c * r - damping_r,
+                          self.pivots)
+        return np.concatenate([x, c * x - r])[bands.state_inverse]
+
+
+class _Identity:
+    """Radau's ``self.I``: ``(mu / h) * I - J`` becomes the pair (mu / h, J) for ``lu``."""
+
+    def __rmul__(self, c):
+        return _Shifted(c)
+
+
+class _Shifted:
+    def __init__(self, c) -> None:
+        self.c = c
+
+    def __sub__(self, jac: BandedJacobian):
+        return jac, self.c
+
+
+class BandedRadau(Radau):
+    """``scipy.integrate.Radau`` on a span system, its linear algebra banded (module doc).
+
+    Parameters
+    ----------
+    fun, t0, y0, t_bound
+        As :class:`scipy.integrate.Radau`; ``fun`` the span right-hand side of ``equations``.
+    equations : SpanEquations
+        The system whose analytic Jacobian Radau uses (no ``jac`` argument).
+    **options
+        rtol, atol, max_step, first_step as for Radau.
+    """
+
+    def __init__(self, fun, t0, y0, t_bound, *, equations: SpanEquations, **options) -> None:
+        # Radau's own set-up evaluates (and counts) the analytic Jacobian at y0 once.
+        super().__init__(fun, t0, y0, t_bound, jac=lambda t, y: jacobian(t, y, equations),
+                         **options)
+        bands = SpanBands(equations)
+
+        def jac(t, y, _=None):
+            self.njev += 1
+            return bands.jacobian(y)
+
+        def lu(shifted):
+            self.nlu += 1
+            banded, c = shifted
+            return banded.factor(c)
+
+        self.jac = jac
+        self.J = bands.jacobian(self.y)
+        self.I = _Identity()
+        self.lu = lu
+        self.solve_lu = lambda factor, b: factor.solve(b)
