@@ -7,6 +7,9 @@ medians of ``--repeat`` timed runs after one warm-up:
   included), steps;
 * per engine: one whole run through the harness (``comparison.engines.run``: span statics,
   integration, static solve, metrics), as ``simulate`` and every sweep run it;
+* where the CPU time of one reference run goes: right-hand sides, Jacobians, factorisations
+  and solves of Radau's linear systems (:mod:`reference.span_banded`), the histories, and the
+  rest (scipy's Radau step, dense output, the stepping loop);
 * where the time of one multibody run goes: the span statics, the Exudyn build (incl.
   Assemble), the fine phase, the coarse phase, the sensor data -> Trajectory, the static solve;
 * what the integration costs without each of its parts: without sensors, without the
@@ -17,6 +20,7 @@ medians of ``--repeat`` timed runs after one warm-up:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import sys
 import time
@@ -59,6 +63,52 @@ def _engines():
     return engines
 
 
+@contextlib.contextmanager
+def _timed_parts(parts):
+    """Count calls and CPU time of the named functions while the block runs (then restore)."""
+    totals = {label: [0, 0.0] for label in parts}
+    saved = []
+    for label, (owner, name) in parts.items():
+        function = getattr(owner, name)
+        saved.append((owner, name, function))
+
+        def timed(*args, _function=function, _total=totals[label], **kwargs):
+            start = time.process_time()
+            try:
+                return _function(*args, **kwargs)
+            finally:
+                _total[0] += 1
+                _total[1] += time.process_time() - start
+        setattr(owner, name, timed)
+    try:
+        yield totals
+    finally:
+        for owner, name, function in saved:
+            setattr(owner, name, function)
+
+
+def _reference_breakdown(system, t_end, repeat):
+    """Medians over ``repeat`` reference runs of each part's CPU time, and its call count."""
+    from reference import span_banded, span_solve as reference_span_solve
+    parts = {"right-hand sides": (reference_span_solve, "rhs"),
+             "Jacobians": (span_banded.SpanBands, "jacobian"),
+             "LU factorisations": (span_banded.BandedJacobian, "factor"),
+             "linear solves": (span_banded.BandedFactor, "solve"),
+             "histories": (reference_span_solve, "finish_history"),
+             "link histories": (reference_span_solve, "link_histories")}
+    rows = []
+    for _ in range(repeat):
+        with _timed_parts(parts) as totals:
+            start = time.process_time()
+            reference_span_solve.solve_span(system, t_end=t_end)
+            total = time.process_time() - start
+        rows.append({**{k: tuple(v) for k, v in totals.items()},
+                     "rest": (1, total - sum(v[1] for v in totals.values())),
+                     "total": (1, total)})
+    return {key: (rows[-1][key][0], statistics.median(r[key][1] for r in rows))
+            for key in rows[0]}
+
+
 def _probe(system, t_end, *, sensors=True, drag=True, guard=True) -> float:
     """CPU time [s] of the integration alone with parts switched off (see module docstring)."""
     model = build_span(system)
@@ -98,6 +148,11 @@ def main(argv=None) -> None:
         wall, cpu, outcome = _medians(args.repeat, lambda s=spec: run(scene, s))
         print(f"{'harness ' + spec.label:>28s}: wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
               f"(statics, run, static solve, metrics; static: {outcome.static_message})")
+
+    print("\nreference run, where the CPU goes (medians; timer overhead in rest):")
+    for key, (calls, cpu) in _reference_breakdown(system, args.t_end, args.repeat).items():
+        per_call = f"{cpu / calls * 1e6:8.1f} us x {calls}" if calls > 1 else ""
+        print(f"  {key:>18s} {cpu:7.3f} s  {per_call}")
 
     rows = []
     for _ in range(args.repeat):

@@ -64,6 +64,9 @@ def test_bench_span(capsys):
     out = capsys.readouterr().out
     assert "quad 30 mm, N = 2" in out and "multibody DOPRI5 symbolic: wall" in out
     assert "harness multibody:" in out and "multibody run, medians of wall time [s]" in out
+    assert "reference run, where the CPU goes" in out
+    assert all(f"{part} " in out for part in ("right-hand sides", "LU factorisations",
+                                               "linear solves", "rest"))
     assert "none of the three" in out
 
 
