@@ -29,7 +29,7 @@ import numpy as np
 from scipy.integrate import Radau
 from scipy.linalg import lapack
 
-from reference.span_ode import SpanEquations, jacobian, jacobian_entries
+from reference.span_ode import FixedPattern, SpanEquations, jacobian, jacobian_entries
 
 
 class SpanBands:
@@ -72,15 +72,9 @@ class SpanBands:
         self.factor_rows = 2 * lower + upper + 1
         self.stiffness_position = lower + upper + rows_q - cols_q + cols_q * self.factor_rows
         self.damping_position = lower + upper + rows_v - cols_v + cols_v * self.factor_rows
-        # B again by diagonals, for B x = sum over k of diagonal_k * x[i + offset_k] without
-        # BLAS (its banded product gbmv goes multi-threaded at these sizes, and its idle
-        # threads then spin on a busy machine); entries past the matrix's edge are zero,
-        # their columns clipped into it.
-        offsets = np.arange(-lower, upper + 1)
-        self.diagonals = len(offsets)
-        self.diagonal_position = (cols_v - rows_v + lower) * self.dof + rows_v
-        self.product_columns = np.clip(np.arange(self.dof)[None, :] + offsets[:, None], 0,
-                                       self.dof - 1)
+        # B again as a sparse matrix, for B x (BLAS's banded product gbmv goes multi-threaded
+        # at these sizes, and its idle threads then spin on a busy machine).
+        self.damping_pattern = FixedPattern(rows_v, cols_v, (self.dof, self.dof), "csr")
         self.stiffness_mass = eq.stiffness_row_mass
         self.damping_mass = eq.damping_row_mass
 
@@ -95,20 +89,19 @@ class SpanBands:
             self, stiffness.reshape((self.factor_rows, dof), order="F"),
             np.bincount(self.damping_position, weights=damping,
                         minlength=size).reshape((self.factor_rows, dof), order="F"),
-            np.bincount(self.diagonal_position, weights=damping,
-                        minlength=self.diagonals * dof).reshape(self.diagonals, dof))
+            self.damping_pattern.matrix(damping))
 
 
 class BandedJacobian:
     """A = M^-1 dF/dq and B = M^-1 dF/dv of one state, node-major: both in LAPACK's gbtrf
-    storage (the LU's fill-in rows zero), B also by diagonals (:class:`SpanBands`)."""
+    storage (the LU's fill-in rows zero), B also as a CSR matrix (:class:`SpanBands`)."""
 
     def __init__(self, bands: SpanBands, stiffness: np.ndarray, damping: np.ndarray,
-                 damping_diagonals: np.ndarray) -> None:
+                 damping_matrix) -> None:
         self.bands = bands
         self.stiffness = stiffness
         self.damping = damping
-        self.damping_diagonals = damping_diagonals
+        self.damping_matrix = damping_matrix
 
     def factor(self, c) -> "BandedFactor":
         """LU of c^2 I - c B - A for a real or complex shift c [1/s]."""
@@ -136,9 +129,8 @@ class BandedFactor:
         """x with (c I - J) x = b, b of length 6n(N-1) in the span's state order."""
         bands, c = self.jac.bands, self.c
         r, s = b[bands.state_order].reshape(2, bands.dof)  # node-major halves
-        damping_r = (self.jac.damping_diagonals * r[bands.product_columns]).sum(axis=0)
-        x, _ = self.gbtrs(self.lu, bands.lower, bands.upper, s + c * r - damping_r,
-                          self.pivots)
+        x, _ = self.gbtrs(self.lu, bands.lower, bands.upper,
+                          s + c * r - self.jac.damping_matrix @ r, self.pivots)
         return np.concatenate([x, c * x - r])[bands.state_inverse]
 
 
