@@ -16,7 +16,8 @@ State ``y = (q, v)``, q the displacement of every free node from its iced static
 
 Every function takes one state; the post-processing ones (:func:`member_forces`,
 :func:`link_tensions`, :func:`support_reactions`, :func:`energy`) also broadcast over a leading
-time axis.  The Jacobian is sparse (scipy CSC), assembled from 3x3 blocks per link and member.
+time axis.  The Jacobian is sparse (scipy CSC) with a structure computed once per system
+(:class:`FixedPattern`), refilled from the 3x3 blocks of every link, member and string.
 """
 
 from __future__ import annotations
@@ -76,6 +77,16 @@ class SpanEquations:
         setattr_(self, "ones3", np.ones(3))  # @ ones3: the cheapest sum over the last axis
         setattr_(self, "rest_length_column", s.rest_length[:, None])
         setattr_(self, "member_scale_column", s.member_scale[:, None])
+        # Flat indices of the station nodes: into node_states (positions, then velocities;
+        # shape (2, n, S*3)) and into the (n, N-1, 3) free-node forces (shape (n*S*3,)).
+        axis = np.arange(3)
+        station_free = (np.arange(n)[:, None, None] * free
+                        + np.array(s.stations, dtype=int)[None, :, None] - 1) * 3 + axis
+        station_node = ((np.arange(n)[:, None, None] * (segments + 1)
+                         + np.array(s.stations, dtype=int)[None, :, None]) * 3 + axis)
+        setattr_(self, "station_force_index", station_free.ravel())
+        setattr_(self, "station_state_index", (np.array([0, node_states[0].size])[:, None, None]
+                                               + station_node.reshape(n, -1)[None]))
         # The same per member of every station, station-major (the Jacobian's order).
         setattr_(self, "rest_length_stations", np.tile(s.rest_length, len(s.stations)))
         setattr_(self, "member_scale_stations", np.tile(s.member_scale, len(s.stations)))
@@ -83,6 +94,9 @@ class SpanEquations:
         junctions = np.array(s.string_nodes, dtype=int)
         setattr_(self, "string_rows", junctions)
         setattr_(self, "string_free", junctions - 1)
+        setattr_(self, "string_force_index", ((np.arange(n)[:, None, None] * free
+                                               + junctions[None, :, None] - 1) * 3
+                                              + np.arange(3)).ravel())
         string_dof = (3 * free * np.arange(n)[:, None] + 3 * (junctions[None, :] - 1)).ravel()
         setattr_(self, "string_pattern", _pattern(np.full(len(string_dof), -1), string_dof))
         # The Jacobian's entries, in a fixed order (dF/dq: links, members, strings; dF/dv:
@@ -112,7 +126,7 @@ class SpanEquations:
         setattr_(self, "damping_row_mass", self.inv_mass[rows_v])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FixedPattern:
     """A sparse matrix of fixed structure, refilled from a fixed list of (row, col) entries.
 
@@ -407,21 +421,23 @@ def nodal_forces(eq: SpanEquations, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     pull = ratio[..., None] * d[0]  # force of each link on its start node
     forces = pull[:, 1:] - pull[:, :-1]  # free node k: link k+1 starts, link k ends there
     if len(s.members):  # the single conductor (docs/model.md §16) has no spacer
-        at = nodes[:, :, eq.stations].reshape(2, s.n, -1)  # (2, n, S*3)
+        at = nodes.reshape(-1)[eq.station_state_index]  # (2, n, S*3)
         dm = (eq.member_difference @ at).reshape(2, len(s.members), -1, 3)  # (2, m, S, 3)
         msums = (dm * dm[0]) @ eq.ones3
         mlength = np.sqrt(msums[0])
         fs = spacer_force(s, mlength - eq.rest_length_column, None, eq.member_scale_column)
         member_pull = ((fs + s.spacer_damping * (msums[1] / mlength)) / mlength)[..., None] * dm[0]
-        # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node.
-        forces[:, eq.stations - 1] += (eq.incidence @ member_pull.reshape(len(s.members), -1)
-                                       ).reshape(s.n, len(eq.stations), 3)
+        # Member (a, b) pulls a by +F e and b by -F e: the incidence matrix sums them per node
+        # (flat indices: a 1-D fancy index costs a third of a 2-D one).
+        flat_forces = forces.reshape(-1)
+        flat_forces[eq.station_force_index] += (
+            eq.incidence @ member_pull.reshape(len(s.members), -1)).reshape(-1)
     if len(eq.string_rows):  # a string pulls its junction towards the tower point
         ds = nodes[0][:, eq.string_rows] - s.string_anchor
         sl = np.sqrt((ds * ds) @ eq.ones3)
         st = s.string_stiffness * (sl - s.string_length)
         st[sl <= s.string_length] = 0.0
-        forces[:, eq.string_free] -= (st / sl)[..., None] * ds
+        forces.reshape(-1)[eq.string_force_index] -= ((st / sl)[..., None] * ds).reshape(-1)
     forces = forces.reshape(-1)
     forces += eq.gravity_force
     forces -= (eq.viscous + eq.aero * np.abs(v)) * v
@@ -474,7 +490,7 @@ def _element_state(eq: SpanEquations, q: np.ndarray, v: np.ndarray):
     np.add(eq.free_static, q.reshape(eq.node_shape), out=nodes[0, :, 1:-1])
     nodes[1, :, 1:-1] = v.reshape(eq.node_shape)
     d = nodes[:, :, 1:] - nodes[:, :, :-1]  # links: (2, n, N, 3), positions and velocities
-    at = nodes[:, :, eq.stations].reshape(2, s.n, -1)
+    at = nodes.reshape(-1)[eq.station_state_index]
     dm = (eq.member_difference @ at).reshape(2, len(s.members), len(eq.stations), 3)
     ds = nodes[0][:, eq.string_rows] - s.string_anchor
     relative = np.concatenate([d[0].reshape(-1, 3), dm[0].swapaxes(0, 1).reshape(-1, 3),
