@@ -181,14 +181,18 @@ def test_the_other_studies_refuse_the_bounds_before_their_first_run(tmp_path, co
 
 
 def test_a_span_run_at_a_memory_limit_is_a_failed_status_not_a_traceback(capsys, monkeypatch):
-    """SuperLU failing to allocate (as at a memory limit; here made to fail) stops the run
-    with a status naming it; the CLI exits 3 with one line."""
+    """The LU factorisation failing to allocate (as at a memory limit; here made to fail)
+    stops the run with a status naming it; the CLI exits 3 with one line.  Radau's span runs
+    factorise banded (reference.span_banded), its other uses with SuperLU: both fail here."""
     import scipy.integrate._ivp.radau as radau
+
+    from reference.span_banded import BandedJacobian
 
     def no_memory(*args, **kwargs):
         raise MemoryError("SuperLU: not enough memory")
 
     monkeypatch.setattr(radau, "splu", no_memory)
+    monkeypatch.setattr(BandedJacobian, "factor", no_memory)
     code, out, err = run_cli(capsys, "simulate", "--bundle", "twin", "--set",
                              "model.formulation=span", "--set", "span.segments=8",
                              "--t-end", "0.05")
