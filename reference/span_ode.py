@@ -388,13 +388,26 @@ def link_histories(eq: SpanEquations, q: np.ndarray, v: np.ndarray,
         As :func:`support_reactions` [N].
     """
     s = eq.system
+    shape = (s.n, s.n_free, 3)
     peaks, lows, reactions = [], [], []
     for lo in range(0, len(q), chunk):
-        e, length, rate, _ = link_kinematics(eq, q[lo:lo + chunk], v[lo:lo + chunk])
-        tension = link_law(s, length, rate)
+        qc, vc = q[lo:lo + chunk], v[lo:lo + chunk]
+        # Positions (0) and velocities (1) of every node, supports in place and at rest: one
+        # difference, product and sum over x, y, z for both (as nodal_forces).
+        nodes = np.zeros((2, len(qc)) + s.static_positions.shape)
+        nodes[0] = s.static_positions
+        nodes[0, :, :, 1:-1] += qc.reshape((-1,) + shape)
+        nodes[1, :, :, 1:-1] = vc.reshape((-1,) + shape)
+        d = nodes[..., 1:, :] - nodes[..., :-1, :]
+        product = d * d[0]
+        sums = product[..., 0] + product[..., 1] + product[..., 2]  # |d|^2 and d.dv
+        length = np.sqrt(sums[0])
+        tension = link_law(s, length, sums[1] / length)
         peaks.append(tension.max(axis=(-2, -1)))
         lows.append(tension.min(axis=(-2, -1)))
-        reactions.append(_with_strings(eq, q[lo:lo + chunk], _reactions(e, tension)))
+        ends = [0, -1]  # the support reactions need the first and last link of each chain
+        e = d[0][..., ends, :] / length[..., ends, None]
+        reactions.append(_with_strings(eq, qc, _reactions(e, tension[..., ends])))
     return np.concatenate(peaks), np.concatenate(lows), np.concatenate(reactions)
 
 

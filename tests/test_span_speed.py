@@ -6,7 +6,8 @@
 * the fixed-pattern Jacobian against a fresh COO assembly of scipy and central differences;
 * the banded Schur-complement solve of Radau's ``c I - J`` against SuperLU on the full matrix,
   and its half-bandwidth against the hand count 3n + 2;
-* BandedRadau against scipy's own Radau (SuperLU) over a short run.
+* BandedRadau against scipy's own Radau (SuperLU) over a short run;
+* the run's link histories (one pass over all samples) against the per-sample helpers.
 """
 
 import dataclasses
@@ -20,8 +21,9 @@ from scipy.sparse.linalg import splu
 from reference.ode import spacer_law
 from reference.scene import preset
 from reference.span_banded import BandedRadau, SpanBands
-from reference.span_ode import (SpanEquations, force_jacobians, jacobian, link_kinematics,
-                                link_law, member_kinematics, nodal_forces, rhs, string_forces)
+from reference.span_ode import (SpanEquations, force_jacobians, jacobian, link_histories,
+                                link_kinematics, link_law, link_tensions, member_kinematics,
+                                nodal_forces, rhs, string_forces, support_reactions)
 from reference.span_system import build_span
 
 SCENES = {
@@ -178,3 +180,20 @@ def test_banded_radau_follows_scipys_radau(name):
     assert banded.nlu > 0 and banded.njev >= 1
     scale = np.max(np.abs(plain.y))
     assert np.max(np.abs(banded.y - plain.y)) < 1e-8 * scale
+
+
+@pytest.mark.parametrize("name", ["quad", "section"])
+def test_link_histories_match_the_per_sample_helpers(name):
+    system = _system(name)
+    eq = SpanEquations(system)
+    dof = system.n_dof
+    rng = np.random.default_rng(5)
+    states = rng.normal(0.0, 0.2, (7, 2 * dof))  # slack and taut links, strings both ways
+    q, v = states[:, :dof], states[:, dof:]
+    peak, low, reactions = link_histories(eq, q, v, chunk=3)  # chunks of 3, 3 and 1
+    for k in range(len(states)):
+        tension = link_tensions(eq, q[k], v[k])
+        assert peak[k] == pytest.approx(tension.max(), rel=1e-14)
+        assert low[k] == pytest.approx(tension.min(), rel=1e-14, abs=1e-9)
+        np.testing.assert_allclose(reactions[k], support_reactions(eq, q[k], v[k]),
+                                   rtol=1e-13, atol=1e-9)
