@@ -12,7 +12,7 @@ and ``c^2 I - c B - A`` has the pattern of the force Jacobian: banded once the c
 ordered node-major (node k of every chain together: links couple node k to k +- 1, spacer
 members the chains at one node, strings are diagonal), with half-bandwidth 3n + 2.  LAPACK's
 banded LU (``?gbtrf``, partial pivoting and solve ``?gbtrs``) then does the work in a few array
-operations.  The solution is SuperLU's to round-off (1e-11 relative, ``tests/test_span_speed.py``);
+operations.  The solution is SuperLU's to round-off (``tests/test_span_speed.py``);
 as with any change of summation order, a Newton or step-size decision of Radau may then flip
 in its last bits, so a long run takes a few steps more or fewer and agrees with the SuperLU run
 to well inside the integration tolerance, not bit for bit.
@@ -67,8 +67,7 @@ class SpanBands:
         self.lower, self.upper = int(offsets.max()), int(-offsets.min())
         lower, upper = self.lower, self.upper
         # LAPACK band storage (Fortran order, flat index row + col * rows): entry (i, j) in
-        # row kl + ku + i - j of gbtrf's array (kl more rows for the LU's fill-in), in row
-        # ku + i - j of gbmv's.
+        # row kl + ku + i - j of gbtrf's array (its first kl rows hold the LU's fill-in).
         self.factor_rows = 2 * lower + upper + 1
         self.stiffness_position = lower + upper + rows_q - cols_q + cols_q * self.factor_rows
         self.damping_position = lower + upper + rows_v - cols_v + cols_v * self.factor_rows
