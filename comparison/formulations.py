@@ -21,14 +21,14 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from comparison.errors import EngineError
-from comparison.frame_metrics import (BARS_KEYS, FRAME_KEYS, bars_metrics, frame_histories,
-                                      frame_metrics)
+from comparison.frame_metrics import (BARS_KEYS, FRAME_KEYS, bars_metrics,
+                                      compact_frame_histories, frame_histories, frame_metrics)
 from comparison.histories import Histories, compact_histories, lumped_histories
 from comparison.jump_metrics import JUMP_KEYS, SPAN_LINK_KEYS, span_jump_metrics
 from comparison.metrics import METRIC_KEYS
 from comparison.span_metrics import (SPAN_EXTRA_KEYS, compute_span_metrics, span_histories,
                                      span_static_member_forces)
-from reference.frame_system import IMPACT_PHASE_S, build_frame
+from reference.frame_system import build_frame
 from reference.lumping import lump
 from reference.result import StaticResult, Trajectory
 from reference.sampling import IMPACT_WINDOW_S
@@ -45,6 +45,10 @@ def _lumped_section(system, q):
 
 def _same_order(system, forces):
     return forces
+
+
+def _compact_window(system, histories: Histories) -> Histories:
+    return compact_histories(histories, IMPACT_WINDOW_S)
 
 
 @dataclass(frozen=True)
@@ -80,9 +84,11 @@ class Formulation:
         in the column order of ``histories`` (default: the same order).
     selects : mapping of str to str
         The scene values that select it (default ``{"model.formulation": name}``).
-    fine_window_s : float
-        Until when the store keeps every sample of a run [s] (default the impact window of
-        :mod:`reference.sampling`; the frame's whole impact phase).
+    compact : callable
+        ``compact(system, histories) -> Histories``: what the store keeps of a run (default
+        every sample of the impact window of :mod:`reference.sampling`, the shared late grid
+        after it; the frame's: its impact phase and every sample where its stops ring,
+        :func:`comparison.frame_metrics.compact_frame_histories`).
     """
 
     name: str
@@ -94,7 +100,7 @@ class Formulation:
     measured_from: Mapping[str, str] = field(default_factory=dict)
     static_member_forces: Callable[[Any, Any], Any] = _same_order
     selects: Mapping[str, str] = field(default_factory=dict)
-    fine_window_s: float = IMPACT_WINDOW_S
+    compact: Callable[[Any, Histories], Histories] = _compact_window
 
     @property
     def scene_values(self) -> dict[str, str]:
@@ -145,7 +151,7 @@ def register_formulation(formulation: Formulation) -> None:
 register_formulation(Formulation(
     "lumped-frame", build_frame, frame_metrics, FRAME_KEYS, frame_histories, _lumped_section,
     _LUMPED_MEASURED_FROM, selects={"model.formulation": "lumped", "spacer.model": "frame"},
-    fine_window_s=IMPACT_PHASE_S))
+    compact=compact_frame_histories))
 
 
 def formulation_of(scene: Scene | Mapping[str, Any]) -> str:
@@ -198,10 +204,10 @@ def comparable_keys(a: Formulation, b: Formulation) -> tuple[tuple[str, ...], di
 
 
 def compact_outcome_histories(outcome) -> Histories:
-    """:func:`outcome_histories` thinned for the store after the formulation's fine window."""
+    """:func:`outcome_histories` thinned for the store as the formulation says."""
     formulation = get_formulation(formulation_of(outcome.scene))
-    return compact_histories(formulation.histories(outcome.system, outcome.trajectory),
-                             formulation.fine_window_s)
+    return formulation.compact(outcome.system,
+                               formulation.histories(outcome.system, outcome.trajectory))
 
 
 def outcome_histories(outcome) -> Histories:

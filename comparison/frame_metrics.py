@@ -24,10 +24,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from comparison.histories import Histories
+from comparison.histories import Histories, resample
 from comparison.metrics import (JUMP_KEY, LUMPED_EXTRA_KEYS, METRIC_KEYS, compute_metrics,
                                 max_jump_m, rotation_deg)
+from reference.frame_rings import RING_TOLERANCE, strikes
+from reference.frame_system import IMPACT_PHASE_S
 from reference.result import StaticResult, Trajectory
+from reference.sampling import STORED_COARSE_STEP_S, compact_times, unresolved_samples
 
 FRAME_EXTRA_KEYS = ("max_clamp_force_N", "max_hinge_torque_Nm", "max_hinge_rotation_deg",
                     "time_blocked_s")
@@ -86,6 +89,35 @@ def frame_histories(system, trajectory: Trajectory) -> Histories:
     return Histories(trajectory.times, rotation_deg(system, trajectory.coordinates),
                      trajectory.coordinates[:, :n], trajectory.coordinates[:, n:],
                      trajectory.member_forces, labels, extras)
+
+
+def compact_frame_histories(system, h: Histories) -> Histories:
+    """A frame run thinned for the store, its stop contacts kept whole.
+
+    Every sample of the impact phase (:data:`reference.frame_system.IMPACT_PHASE_S`); after it
+    the shared late grid of :func:`reference.sampling.compact_times` plus every sample of the
+    grid's cells that ring (the clamp forces not carried by a straight line across the cell
+    within :data:`reference.frame_rings.RING_TOLERANCE` of their peak) or in which an arm
+    strikes its stop (:func:`reference.frame_rings.strikes`), so two engines' stored histories
+    compare their rings, not a 10 ms interpolation of them.
+    """
+    t = h.times
+    late = t >= IMPACT_PHASE_S
+    keep = ~late
+    if np.count_nonzero(late) > 1:
+        peak = float(np.max(np.abs(h.member_forces), initial=0.0))
+        psi = np.radians(h.extras["hinge_rotation_deg"][late])
+        keep[late] = unresolved_samples(t[late], h.member_forces[late], STORED_COARSE_STEP_S,
+                                        RING_TOLERANCE * peak,
+                                        events=strikes(psi, system.block_angle))
+    times = np.union1d(t[keep], compact_times(float(t[-1]), IMPACT_PHASE_S,
+                                              STORED_COARSE_STEP_S))
+
+    def thin(values: np.ndarray) -> np.ndarray:
+        return resample(times, t, values)
+
+    return Histories(times, thin(h.rotation_deg), thin(h.x), thin(h.z), thin(h.member_forces),
+                     h.member_labels, {name: thin(v) for name, v in h.extras.items()})
 
 
 def bars_clamp_forces(system, coordinates: np.ndarray, member_forces: np.ndarray) -> np.ndarray:

@@ -26,15 +26,18 @@ from typing import Any, Mapping
 
 import numpy as np
 import exudyn as exu
+from exudyn.solver import SolverSuccess
 
 from reference.common import check_choice, check_positive, runaway_reason
+from reference.frame_rings import ringing, strikes
 from reference.frame_system import IMPACT_PHASE_S, FrameSystem
-from reference.result import MethodError, StaticResult, StaticSolveError, Trajectory, solver_stats
+from reference.result import (MethodError, StaticResult, StaticSolveError, Status, Trajectory,
+                              solver_stats)
 
 from multibody.frame_build import FrameModel, build_frame
 from multibody.methods import JOINT_METHODS, USER_FUNCTIONS
 from multibody.settings import quiet
-from multibody.solve import apply_options, dynamic_settings, final_status, run_phases
+from multibody.solve import apply_options, dynamic_settings, final_status
 from multibody.statics import static_settings
 
 DEFAULT_STEP = 1e-3
@@ -46,6 +49,19 @@ period.  Quad 30 mm against the reference at rtol 1e-9: 2e-5 leaves at most 41 N
 force between 0.2 and 1 s, 5e-5 235 N (the engine bar's tube is 118 N there), 1e-3 4.3 kN."""
 IMPACT_PHASE_END = IMPACT_PHASE_S
 """End of the impact phase [s] (:data:`reference.frame_system.IMPACT_PHASE_S`)."""
+QUIET_CHECK_S = 0.1
+"""Simulated time between two quiet checks of a fine phase past the impact phase [s]."""
+QUIET_SPAN_S = 1.0
+"""How long a fine phase must have been quiet to end [s]: the bounce trains of the triple and
+quad at 60 mm come up to 0.8 s apart (triple: 2.19-2.48, 3.27-3.75, 4.58-4.93 s)."""
+COARSE_PIECE_S = 0.1
+"""Simulated time per coarse piece [s] (100 steps): the span a strike inside it makes the run
+redo finely."""
+APPROACH_MARGIN = 0.01
+"""An arm within this fraction of its block angle from its stop, moving outwards, may bounce on
+it between two coarse step ends [-]."""
+APPROACH_RATE = 1e-3
+"""Outward hinge rate above which such an arm counts as striking [rad/s]."""
 NEWTON_ABSOLUTE_TOLERANCE = 1e-8
 """Newton's absolute residual tolerance of the dynamic solve, relative to the largest cable
 weight m_i g [-]."""
@@ -112,15 +128,35 @@ def released_model(system: FrameSystem, uf: str = "symbolic",
     return model
 
 
-def _stored(model: FrameModel, name: str) -> list[np.ndarray]:
-    return [np.asarray(model.mbs.GetSensorStoredData(s)) for s in model.sensors[name]]
+def _stored(model: FrameModel) -> dict[str, list[np.ndarray]]:
+    """The sensor data of the last SolveDynamic call, by sensor group."""
+    return {name: [np.asarray(model.mbs.GetSensorStoredData(s)) for s in sensors]
+            for name, sensors in model.sensors.items()}
 
 
-def _histories(model: FrameModel):
+def _joined(pieces: list[dict[str, list[np.ndarray]]]) -> dict[str, list[np.ndarray]]:
+    """The pieces' sensor data end to end; a piece's first row repeats the one before."""
+    out = {}
+    for name, first in pieces[0].items():
+        out[name] = [np.concatenate([first[j]] + [p[name][j][1:] for p in pieces[1:]])
+                     for j in range(len(first))]
+    return out
+
+
+def _hinges(data: dict[str, list[np.ndarray]]):
+    """Times [s], hinge rotations psi [rad] and torques on the arms [N m] of one piece's
+    sensor data."""
+    phi = data["frame"][0][:, -1]
+    psi = np.column_stack([a[:, -1] for a in data["arm"]]) - phi[:, None]
+    torque = -np.column_stack([a[:, 1] for a in data["hinge"]])
+    return data["frame"][0][:, 0], psi, torque
+
+
+def _histories(data: dict[str, list[np.ndarray]]):
     """Sensor data -> times, reported coordinates/velocities, clamp forces and extras."""
-    u, v = _stored(model, "u"), _stored(model, "v")
-    clamp, hinge = _stored(model, "clamp"), _stored(model, "hinge")
-    arm, frame = _stored(model, "arm"), _stored(model, "frame")
+    u, v = data["u"], data["v"]
+    clamp, hinge = data["clamp"], data["hinge"]
+    arm, frame = data["arm"], data["frame"]
     rows = min(len(a) for a in u + v + clamp + hinge + arm + frame)
     times = u[0][:rows, 0]
     keep = np.concatenate([[True], np.diff(times) > 0.0]) if rows else np.zeros(0, bool)
@@ -136,6 +172,150 @@ def _histories(model: FrameModel):
               "hinge_torque_Nm": -np.column_stack([a[:rows, 1] for a in hinge])[keep],
               "frame_rotation_deg": np.degrees(phi)[:, None]}
     return times[keep], xz(u), xz(v), forces, extras
+
+
+class _QuietStop:
+    """Post-step function that ends a fine piece once its stops have gone quiet.
+
+    Every :data:`QUIET_CHECK_S` of simulated time past ``not_before`` it reads the piece's
+    hinge sensors and stops the solve (returns False) when nothing rang or struck
+    (:func:`reference.frame_rings.ringing`) in the last :data:`QUIET_SPAN_S` of the piece (all
+    of it, if shorter).  Between checks it returns at once (~1 us a step).
+    """
+
+    def __init__(self, model: FrameModel, block_angle: float, peak: float,
+                 not_before: float) -> None:
+        self.model, self.block_angle, self.peak = model, block_angle, peak
+        self.next_check = not_before + QUIET_CHECK_S
+
+    def __call__(self, mbs, t: float) -> bool:
+        if t < self.next_check:
+            return True
+        data = {name: [np.asarray(mbs.GetSensorStoredData(s)) for s in self.model.sensors[name]]
+                for name in ("arm", "frame", "hinge")}
+        times, psi, torque = _hinges(data)
+        self.peak = max(self.peak, float(np.max(np.abs(torque), initial=0.0)))
+        recent = times >= t - QUIET_SPAN_S
+        quiet = not np.any(ringing(times[recent], psi[recent], torque[recent],
+                                   self.block_angle, self.peak))
+        self.next_check = t + QUIET_CHECK_S
+        return not quiet
+
+
+def _run_piece(model: FrameModel, ss, t0: float, t1: float, h: float, timeout: float | None,
+               stop: _QuietStop | None = None):
+    """One SolveDynamic call over [t0, t1] at step h (ended early by ``stop``), its end state
+    made the next start.
+
+    Returns
+    -------
+    tuple
+        (status or None, message, stats, wall [s], the piece's sensor data).
+    """
+    mbs, ti = model.mbs, ss.timeIntegration
+    mbs.SetPostStepUserFunction(stop if stop is not None else 0)
+    ti.startTime, ti.endTime = t0, t1
+    ti.numberOfSteps = max(1, int(round((t1 - t0) / h)))
+    ss.solution.sensors.append = False
+    status, message = None, ""
+    start = time.perf_counter()
+    with quiet():
+        try:
+            if timeout is not None:
+                exu.special.solver.timeout = max(timeout, 1e-9)
+            try:
+                mbs.SolveDynamic(ss, updateInitialValues=False)
+            except exu.SolverError:
+                _, reason = SolverSuccess(mbs.sys["dynamicSolver"])
+                status = Status.SOLVER_STOPPED
+                message = (f"Exudyn stopped at t = {mbs.sys['dynamicSolver'].it.currentTime:.6g}"
+                           f" s: {reason.strip() or 'SolveDynamic terminated'}")
+        finally:
+            wall = time.perf_counter() - start
+            exu.special.solver.timeout = -1.0   # global: never leak into the next run
+    solver = mbs.sys["dynamicSolver"]
+    if status is None and solver.output.simulationTimeout:
+        status = Status.TIMEOUT
+        message = f"wall-clock limit {timeout:g} s reached at t = {solver.it.currentTime:.6g} s"
+    it = solver.it
+    stats = {"steps": int(it.currentStepIndex),
+             "rejected_steps": int(it.rejectedAutomaticStepSizeSteps),
+             "newton_iterations": int(it.newtonStepsCount),
+             "jacobians": int(it.newtonJacobiCount)}
+    mbs.SetPostStepUserFunction(0)
+    sd = mbs.systemData
+    sd.SetSystemState(sd.GetSystemState(exu.ConfigurationType.Current),
+                      configuration=exu.ConfigurationType.Initial)
+    return status, message, stats, wall, _stored(model)
+
+
+def _integrate(model: FrameModel, ss, system: FrameSystem, fine_end: float, t_end: float,
+               h: float, h_fine: float, timeout: float | None):
+    """A fine phase until the stops are quiet, then coarse pieces, fine again where an arm
+    strikes.
+
+    The fine phase runs at ``h_fine`` from the release through the impact phase
+    (``fine_end``) and on, in one solve, until a span of :data:`QUIET_SPAN_S` in which
+    nothing rang or struck (:class:`_QuietStop`): one solve, and a long quiet span, because
+    the arms bounce on their stops in trains whose timing any perturbation shifts: triple
+    60 mm, 2e-5 s steps restarted every 0.1 s from 2.5 s, or made coarse after a 0.1 s quiet
+    span at 3.1 s, 0.16 s before the next train: 2.4-2.6 kN off the reference at 3.4-3.5 s;
+    one fine solve through it: 46 N.  The run
+    then goes on in coarse pieces of :data:`COARSE_PIECE_S` at ``h``; one in which an arm
+    struck its stop, or came within :data:`APPROACH_MARGIN` of it moving outwards faster than
+    :data:`APPROACH_RATE`, is undone (the state before it restored) and run again as a fine
+    phase until quiet.
+
+    Returns
+    -------
+    tuple
+        (status or None, message, stats, wall [s], joined sensor data, fine steps [-]).
+    """
+    initial = exu.ConfigurationType.Initial
+    sd = model.mbs.systemData
+    totals: dict[str, int] = {}
+    pieces, wall, peak, fine_steps = [], 0.0, 0.0, 0
+    t, fine, not_before = 0.0, True, fine_end
+    while t < t_end - 0.5 * h_fine:
+        left = None if timeout is None else max(timeout - wall, 1e-9)
+        if fine:
+            stop = _QuietStop(model, system.block_angle, peak, max(not_before, t))
+            status, message, stats, piece_wall, data = _run_piece(model, ss, t, t_end, h_fine,
+                                                                  left, stop)
+            peak = stop.peak
+        else:
+            saved = sd.GetSystemState(configuration=initial)
+            # No sliver of a piece at the end: a step far below h makes the joints' forces
+            # (Lagrange multipliers of an index-3 solve) blow up.
+            t1 = t + COARSE_PIECE_S if t + COARSE_PIECE_S < t_end - 0.5 * h else t_end
+            status, message, stats, piece_wall, data = _run_piece(model, ss, t, t1, h, left)
+        wall += piece_wall
+        for key, value in stats.items():
+            totals[key] = totals.get(key, 0) + value
+        fine_steps += stats["steps"] if fine else 0
+        times, psi, torque = _hinges(data)
+        if status is None and not fine and _struck(times, psi, system.block_angle):
+            sd.SetSystemState(saved, configuration=initial)     # undo it: run it finely
+            fine = True
+            continue
+        pieces.append(data)
+        if status is not None or len(times) == 0:
+            break
+        peak = max(peak, float(np.max(np.abs(torque), initial=0.0)))
+        t, fine = float(times[-1]), False
+    return status, message, totals, wall, _joined(pieces), fine_steps
+
+
+def _struck(times: np.ndarray, psi: np.ndarray, block_angle: float) -> bool:
+    """Did an arm meet its stop in a coarse piece: a strike between two step ends, or an arm
+    within :data:`APPROACH_MARGIN` of its stop moving outwards faster than
+    :data:`APPROACH_RATE` (a bounce can begin and end between two coarse step ends)?"""
+    if np.any(strikes(psi, block_angle)):
+        return True
+    reach = np.abs(psi)
+    rate = np.diff(reach, axis=0) / np.diff(times)[:, None]
+    close = (reach[1:] > (1.0 - APPROACH_MARGIN) * block_angle) & (reach[1:] <= block_angle)
+    return bool(np.any(close & (rate > APPROACH_RATE)))
 
 
 def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
@@ -194,9 +374,9 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     newton.useModifiedNewton = False
     apply_options(ss.timeIntegration, options)
     fine_end = min(impact_end, t_end)
-    phases = [(0.0, fine_end, h_fine)] + ([(fine_end, t_end, h)] if t_end > fine_end else [])
-    status, message, stats, wall = run_phases(model, ss, phases, timeout, guard=False)
-    times, coords, vels, forces, extras = _histories(model)
+    status, message, stats, wall, data, fine_steps = _integrate(model, ss, system, fine_end,
+                                                                t_end, h, h_fine, timeout)
+    times, coords, vels, forces, extras = _histories(data)
     # The whole end state (bodies included) for the static solve after the run.
     extras["final_ode2"] = np.asarray(model.mbs.systemData.GetODE2Coordinates(), dtype=float)
     status, message = final_status(status, message, times, coords, forces, t_end,
@@ -207,7 +387,8 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
         settings["options"] = options
     if timeout is not None:
         settings["timeout"] = timeout
-    stats = {**solver_stats(**stats), "build_s": build_s, "samples": int(len(times))}
+    stats = {**solver_stats(**stats), "build_s": build_s, "samples": int(len(times)),
+             "fine_steps": int(fine_steps)}
     return Trajectory(engine="multibody", method=method, settings=settings, times=times,
                       coordinates=coords, velocities=vels, member_forces=forces, status=status,
                       message=message, stats=stats, wall_time_s=wall, extras=extras)

@@ -17,6 +17,7 @@ cable becomes bare, with every coordinate and velocity unchanged.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -26,10 +27,13 @@ from reference import fixed_step
 from reference.common import check_positive
 from reference.frame_ode import (accelerations, clamp_forces, generalized_forces, hinge_torque,
                                  reported_coordinates)
+from reference.frame_rings import ringing
 from reference.frame_scalar import FrameRhs
 from reference.frame_system import IMPACT_PHASE_S, CableSet, FrameSystem
-from reference.result import MethodError, StaticResult, StaticSolveError, Trajectory, solver_stats
-from reference.sampling import sample_times
+from reference.odeint_run import HermiteDense
+from reference.result import (MethodError, StaticResult, StaticSolveError, Status, Trajectory,
+                              solver_stats)
+from reference.sampling import COARSE_SAMPLE_S, FINE_SAMPLE_S, sample_times
 from reference.solve import (DEFAULT_ATOL, DEFAULT_RTOL, check_method, finish_history,
                              integrate_adaptive)
 
@@ -123,6 +127,99 @@ def _clamp_magnitudes(system: FrameSystem):
     return forces_of
 
 
+PIECE_S = 10.0
+"""Simulated time per integration piece after the impact phase [s]: each piece is sampled at
+the fine spacing and thinned at once, so a 60 s run never holds more than one piece's fine
+samples (2e5 states)."""
+
+
+class _PieceDense:
+    """The state between samples over a run in pieces: each piece's own dense output."""
+
+    def __init__(self) -> None:
+        self.starts: list[float] = []
+        self.denses: list = []
+
+    def add(self, start: float, dense) -> None:
+        self.starts.append(start)
+        self.denses.append(dense)
+
+    def __call__(self, t: float) -> np.ndarray:
+        k = max(0, int(np.searchsorted(self.starts, t, side="right")) - 1)
+        return self.denses[k](t)
+
+
+def _piece_edges(t_end: float) -> np.ndarray:
+    """Start and end times of the pieces: the impact phase, then :data:`PIECE_S` ones [s]."""
+    first = min(IMPACT_PHASE_S, t_end)
+    inner = np.arange(first + PIECE_S, t_end - 1e-9, PIECE_S)
+    return np.unique(np.concatenate([[0.0, first], inner, [t_end]]))
+
+
+def _fine_grid(t0: float, t1: float) -> np.ndarray:
+    """Every :data:`FINE_SAMPLE_S` from t0, then t1 [s]; every COARSE/FINE-th one is a coarse
+    sample of :func:`reference.sampling.sample_times`."""
+    count = max(1, math.ceil((t1 - t0) / FINE_SAMPLE_S - 1e-9))
+    return np.append(t0 + FINE_SAMPLE_S * np.arange(count), t1)
+
+
+def _integrate_pieces(system: FrameSystem, f, integrate, y0: np.ndarray, t_end: float,
+                      timeout: float | None):
+    """The run in pieces, each sampled finely and thinned where its arms do not ring.
+
+    The impact phase (:data:`IMPACT_PHASE_S`) keeps every fine sample, as before; each later
+    piece keeps its coarse samples (every :data:`COARSE_SAMPLE_S`) plus the fine ones that
+    :func:`reference.frame_rings.ringing` marks: where an arm strikes its stop and while the
+    ring lasts.  ``integrate(y_start, grid, timeout)`` runs one piece of ``y' = f(t, y)``.
+
+    Returns
+    -------
+    tuple
+        (times [s], states, dense output or None, status, message, solver statistics,
+        wall time [s]) of the whole run, as :func:`reference.solve.integrate_adaptive`.
+    """
+    k = system.n_minimal
+    stride = int(round(COARSE_SAMPLE_S / FINE_SAMPLE_S))
+    edges = _piece_edges(t_end)
+    times, states = [np.zeros(1)], [y0[None, :]]
+    dense, has_dense = _PieceDense(), True
+    totals: dict[str, int | None] = {}
+    status, message, wall, peak = Status.SUCCESS, "reached t_end", 0.0, 0.0
+    y = y0
+    for index, (t0, t1) in enumerate(zip(edges[:-1], edges[1:])):
+        left = None if timeout is None else max(timeout - wall, 1e-9)
+        grid = sample_times(t1, t1) if index == 0 else _fine_grid(t0, t1)
+        t, piece, piece_dense, status, message, stats, piece_wall = integrate(y, grid, left)
+        wall += piece_wall
+        for key, value in stats.items():
+            totals[key] = None if value is None or totals.get(key, 0) is None else (
+                totals.get(key, 0) + value)
+        q, u = piece[:, :k], piece[:, k:]
+        torque = hinge_torque(system, q, u)
+        peak = max(peak, float(np.max(np.abs(torque), initial=0.0)))
+        if index == 0:
+            keep = np.ones(len(t), dtype=bool)
+        else:
+            psi = q[:, 3:] - q[:, 2:3]
+            keep = ringing(t, psi, torque, system.block_angle, peak, before=psi[0])
+            keep[::stride] = True
+            keep[-1] = True
+        keep[0] = True
+        has_dense = has_dense and piece_dense is not None
+        if has_dense:
+            # Past the impact phase, a cubic Hermite of the kept samples: the piece's own
+            # dense output would hold every fine state of it.
+            dense.add(t0, piece_dense if index == 0 else HermiteDense(t[keep], piece[keep], f))
+        keep[0] = False           # the previous piece's last sample (or y0)
+        times.append(t[keep])
+        states.append(piece[keep])
+        if not status.ok:
+            break
+        y = piece[-1]
+    return (np.concatenate(times), np.concatenate(states), dense if has_dense else None,
+            status, message, totals, wall)
+
+
 def solve_frame(system: FrameSystem, method: str = "LSODA", *, rtol: float | None = None,
                 atol: float | None = None, t_end: float = 60.0, max_step: float = np.inf,
                 timeout: float | None = None, step: float | None = None,
@@ -167,36 +264,41 @@ def solve_frame(system: FrameSystem, method: str = "LSODA", *, rtol: float | Non
 
     # The plain-float form of reference.frame_ode's equations (40x cheaper per state).
     f = FrameRhs(system, cables)
-
-    grid = sample_times(t_end, IMPACT_PHASE_S)
     forces_of = _clamp_magnitudes(system)
     if info.fixed_step:
         if rtol is not None or atol is not None:
             warnings.warn(f"{method} is a fixed-step method: rtol/atol are ignored", stacklevel=2)
         h = check_positive("step", fixed_step.DEFAULT_STEP if step is None else step, unit="s",
                            error=MethodError)
-        run = fixed_step.integrate(f, y0, t_end, h, method, sample_at=grid, timeout=timeout)
-        times, y, status, message = run.times, run.states, run.status, run.message
-        times, y, forces, status, message = finish_history(times, y, None, k, forces_of,
-                                                           status, message)
-        stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, rejected_steps=0,
-                             jacobians=0, lu_decompositions=0, newton_iterations=0)
         settings = {"step": h, "t_end": t_end}
-        wall = run.wall_time_s
     else:
         if step is not None:
             raise MethodError(f"step = {step!r}: only for the fixed-step methods; {method} is "
                               "adaptive (use rtol/atol)")
         rtol = check_positive("rtol", DEFAULT_RTOL if rtol is None else rtol, error=MethodError)
         atol = check_positive("atol", DEFAULT_ATOL if atol is None else atol, error=MethodError)
-        times, y, dense, status, message, stats, wall = integrate_adaptive(
-            method, f, None, y0, grid, rtol=rtol, atol=atol, max_step=max_step,
-            timeout=timeout, n_dof=k)
-        times, y, forces, status, message = finish_history(times, y, dense, k, forces_of,
-                                                           status, message)
         settings = {"rtol": rtol, "atol": atol, "t_end": t_end,
                     "jacobian": "fd" if info.implicit else None,
                     "max_step": None if np.isinf(max_step) else max_step}
+
+    def integrate(y_start, grid, left):
+        """One piece: (times, states, dense or None, status, message, stats, wall [s])."""
+        if info.fixed_step:
+            # The frame's equations do not depend on t: a piece runs on its own clock.
+            t0 = float(grid[0])
+            run = fixed_step.integrate(f, y_start, float(grid[-1]) - t0, h, method,
+                                       sample_at=grid - t0, timeout=left)
+            stats = solver_stats(steps=run.steps, rhs_calls=run.rhs_calls, rejected_steps=0,
+                                 jacobians=0, lu_decompositions=0, newton_iterations=0)
+            return (run.times + t0, run.states, None, run.status, run.message, stats,
+                    run.wall_time_s)
+        return integrate_adaptive(method, f, None, y_start, grid, rtol=rtol, atol=atol,
+                                  max_step=max_step, timeout=left, n_dof=k)
+
+    times, y, dense, status, message, stats, wall = _integrate_pieces(system, f, integrate,
+                                                                      y0, t_end, timeout)
+    times, y, forces, status, message = finish_history(times, y, dense, k, forces_of,
+                                                       status, message)
     coords, vels = reported_coordinates(system, y[:, :k], y[:, k:])
     return Trajectory(engine="reference", method=method, settings=settings, times=times,
                       coordinates=coords, velocities=vels, member_forces=forces, status=status,

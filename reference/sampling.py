@@ -61,3 +61,56 @@ def compact_times(t_last: float, window_s: float = IMPACT_WINDOW_S,
 def in_impact_window(times: np.ndarray, window_s: float = IMPACT_WINDOW_S) -> np.ndarray:
     """Boolean mask of the samples inside the impact window (t <= window_s)."""
     return np.asarray(times) <= window_s
+
+
+def unresolved_samples(times: np.ndarray, values: np.ndarray, cell_s: float,
+                       tolerance: float, events: np.ndarray | None = None) -> np.ndarray:
+    """Which samples a grid of spacing ``cell_s`` would lose: those in its unresolved cells.
+
+    The time axis is cut into cells of ``cell_s`` from ``times[0]``.  A cell is *unresolved*
+    when the straight line through the history at its two ends misses a sample inside by more
+    than ``tolerance`` (any column), or when it holds an event (``events``: one flag per
+    sample, e.g. an arm striking its stop).  The cells next to an unresolved one count too, so
+    a window of half a cell around any time keeps its samples.  A history thinned to the cell
+    ends plus every sample this returns is the history within ``tolerance`` by linear
+    interpolation, wherever it rings or not.
+
+    Parameters
+    ----------
+    times : numpy.ndarray, shape (n_t,)
+        Increasing sample times [s].
+    values : numpy.ndarray, shape (n_t,) or (n_t, k)
+        The history (its unit).
+    cell_s : float
+        Cell length [s] (the coarse spacing the history would be thinned to).
+    tolerance : float
+        Largest accepted miss [the values' unit].
+    events : numpy.ndarray of bool, shape (n_t,), optional
+        Samples whose cell is kept whatever the miss.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (n_t,)
+        True for the samples inside an unresolved cell or one next to it.
+    """
+    t = np.asarray(times, dtype=float)
+    v = np.asarray(values, dtype=float)
+    v = v[:, None] if v.ndim == 1 else v
+    if len(t) < 2:
+        return np.zeros(len(t), dtype=bool)
+    count = max(1, math.ceil((t[-1] - t[0]) / cell_s - 1e-9))
+    edges = t[0] + cell_s * np.arange(count + 1)
+    cell = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, count - 1)
+    at_edges = np.column_stack([np.interp(edges, t, v[:, j]) for j in range(v.shape[1])])
+    frac = ((t - edges[cell]) / cell_s)[:, None]
+    line = at_edges[cell] + frac * (at_edges[cell + 1] - at_edges[cell])
+    miss = np.max(np.abs(v - line), axis=1)
+    worst = np.zeros(count)
+    np.maximum.at(worst, cell, miss)
+    bad = worst > tolerance
+    if events is not None:
+        bad[np.unique(cell[np.asarray(events, dtype=bool)])] = True
+    near = bad.copy()
+    near[1:] |= bad[:-1]
+    near[:-1] |= bad[1:]
+    return near[cell]
