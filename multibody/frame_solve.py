@@ -8,11 +8,13 @@
    rest.  Every body keeps its place; the bare conductor's displacement is re-measured from its
    own new reference.
 3. **Integration** (:func:`solve_frame`) with one of the implicit methods, which alone solve
-   the joints' constraints (:data:`multibody.methods.JOINT_METHODS`), fixed steps in two phases
-   (a fine one over the impact window, a coarser one after), through the same phase loop as
-   the bars model (:func:`multibody.solve.run_phases`).  Newton's absolute tolerance is set in
-   newtons relative to the largest cable weight: Exudyn's default 1e-10 lies below the
-   round-off of forces of 1e3-1e4 N.
+   the joints' constraints (:data:`multibody.methods.JOINT_METHODS`), at fixed steps: a fine
+   phase from the release through the impact phase and on, in one solve, until the stops have
+   been quiet for :data:`QUIET_SPAN_S`, then coarse pieces, any of them in which an arm strikes
+   its stop undone and run finely again (:func:`_integrate`; the rule of
+   :mod:`reference.frame_rings`, applied to this engine's own hinge sensors).  Newton's
+   absolute tolerance is set in newtons relative to the largest cable weight: Exudyn's
+   default 1e-10 lies below the round-off of forces of 1e3-1e4 N.
 
 Outputs in the bars model's convention: subconductor (x..., z...) from each cable's own
 equilibrium, the clamp forces as the magnitudes of the clamp joints' own constraint forces
@@ -41,14 +43,15 @@ from multibody.solve import apply_options, dynamic_settings, final_status
 from multibody.statics import static_settings
 
 DEFAULT_STEP = 1e-3
-"""Step after the impact phase [s]: the swing (0.1-2 Hz) and an arm resting on its stop."""
+"""Step of the coarse pieces [s]: the swing (0.1-2 Hz) and an arm resting on its stop."""
 DEFAULT_FINE_STEP = 2e-5
-"""Step of the impact phase [s]: the arms strike their stops on a lightly damped ~1 kHz mode
+"""Step of the fine phases [s]: the arms strike their stops on a lightly damped ~1 kHz mode
 (docs/model.md §15; 0.3 % of critical with the default hinge damping), some 50 steps per
 period.  Quad 30 mm against the reference at rtol 1e-9: 2e-5 leaves at most 41 N of clamp
 force between 0.2 and 1 s, 5e-5 235 N (the engine bar's tube is 118 N there), 1e-3 4.3 kN."""
 IMPACT_PHASE_END = IMPACT_PHASE_S
-"""End of the impact phase [s] (:data:`reference.frame_system.IMPACT_PHASE_S`)."""
+"""End of the impact phase [s] (:data:`reference.frame_system.IMPACT_PHASE_S`): the first fine
+phase lasts at least this long."""
 QUIET_CHECK_S = 0.1
 """Simulated time between two quiet checks of a fine phase past the impact phase [s]."""
 QUIET_SPAN_S = 1.0
@@ -330,11 +333,12 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     method : {"GeneralizedAlpha", "TrapezoidalIndex2"}
         Exudyn's implicit integrators (the explicit ones refuse joints).
     step : float, optional
-        Step after the impact phase [s] (default :data:`DEFAULT_STEP`).
+        Step of the coarse pieces [s] (default :data:`DEFAULT_STEP`).
     fine_step : float, optional
-        Step inside it [s] (default :data:`DEFAULT_FINE_STEP`).
+        Step of the fine phases [s] (default :data:`DEFAULT_FINE_STEP`): the impact phase and
+        on while an arm strikes or rings, and after any later strike.
     impact_phase_end : float
-        End of the impact phase [s] (default :data:`IMPACT_PHASE_END`).
+        Shortest first fine phase [s] (default :data:`IMPACT_PHASE_END`).
     t_end : float
         End time [s].
     timeout : float, optional
@@ -347,7 +351,9 @@ def solve_frame(system: FrameSystem, method: str = "GeneralizedAlpha", *,
     -------
     Trajectory
         As :func:`reference.frame_solve.solve_frame`'s; extras ``hinge_rotation_deg``,
-        ``hinge_torque_Nm`` (n_t, n) and ``frame_rotation_deg`` (n_t, 1).
+        ``hinge_torque_Nm`` (n_t, n) and ``frame_rotation_deg`` (n_t, 1); ``stats`` also
+        ``fine_steps``, the steps taken at ``fine_step`` (undone coarse pieces counted in
+        ``steps``).
     """
     check_choice("multibody method in the frame model", method, JOINT_METHODS, error=MethodError)
     uf = check_choice("uf", uf, USER_FUNCTIONS, error=MethodError)

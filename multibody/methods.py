@@ -49,7 +49,8 @@ SETTINGS = (
                                  "(span formulation)"),
     Setting("late_step", float, "step after the impact window of fixed-step runs [s] (span "
                                 "formulation)"),
-    Setting("fine_step", float, "step inside the impact phase [s] (frame model; the step "
-                                "after it is 'step')"),
+    Setting("fine_step", float, "step of the fine phases [s] (frame model: the impact phase "
+                                "and on while an arm strikes its stop or rings; 'step' "
+                                "between them)"),
 )
 """The keywords :func:`multibody.solve.solve` accepts besides the method."""

@@ -3,7 +3,12 @@
 The minimal-coordinate ODE of :mod:`reference.frame_ode` runs through the same loops as the
 bars model (:mod:`reference.solve`): LSODA through ``odeint``, scipy's RK45, DOP853, Radau and
 BDF stepped one by one, the fixed-step methods of :mod:`reference.fixed_step`, with the same
-sampling, wall-clock limit, runaway stop and force-peak refinement (here on the clamp forces).
+wall-clock limit, runaway stop and force-peak refinement (here on the clamp forces).
+
+Sampling.  Every sample at the fine spacing over the impact phase (:data:`IMPACT_PHASE_S`);
+after it the run goes on in :data:`PIECE_S` pieces, each sampled finely and thinned at once
+to its coarse grid plus the samples where an arm strikes its stop or rings
+(:func:`reference.frame_rings.ringing`), so a late bounce is resolved as the first ones.
 
 Jacobian.  The implicit methods take scipy's (or ODEPACK's) finite-difference Jacobian of the
 right-hand side; no analytic one is written.  The Jacobian only steers Newton's iteration, the

@@ -34,11 +34,12 @@ from reference.scene import Scene, SceneError
 
 
 IMPACT_PHASE_S = 2.5
-"""How long the arms strike their stops after the release [s]: in the reference runs of twin,
-triple and quad at 10, 30 and 60 mm (20 s each) the last arm to strike did so at 2.13 s.  Both
-engines resolve this phase finely (the stop's ringing is a lightly damped ~1 kHz mode): the
+"""The first swing after the release, resolved finely whatever happens in it [s]: the arms'
+first strikes on their stops and their rings (a lightly damped ~1 kHz mode) come in it.  The
 reference samples it as finely as the bars' impact window, the multibody engine steps it with
-its fine step, and the store keeps it whole."""
+its fine step, and the store keeps it whole.  The arms can strike again later (triple and quad
+at 60 mm: bouncing on their stops until 4.9 and 6.1 s); both engines and the store resolve
+those by the rule of :mod:`reference.frame_rings`."""
 
 
 def rotation(angle):

@@ -12,6 +12,9 @@ modes are 0.1-0.4 Hz.  So histories are dense over an *impact window* and sparse
 :data:`IMPACT_PEAK_END_S` is the shorter span that holds the force peak itself: the multibody
 engine's fine first phase and the eigenvalue track's dense part end there.
 
+The frame model (docs/model.md §15) keeps fine samples after its impact phase too, where its
+stops ring: :func:`unresolved_samples` says which samples a coarse grid would lose.
+
 This module imports nothing of the project: solvers, store, studies and plots all read it.
 """
 

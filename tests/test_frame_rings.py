@@ -145,3 +145,41 @@ def test_a_coarse_piece_counts_as_struck_on_a_pass_or_a_fast_approach():
     slow = (0.995 * b + 1e-3 * APPROACH_RATE * t)[:, None]
     assert _struck(t, fast, b)
     assert not _struck(t, slow, b)
+
+
+# --- the real engines on a late strike: the quad at 30 mm rests from ~1.5 s and one arm
+# strikes its stop again at 2.127 s (reference, rtol 1e-9), after the (here shortened) impact
+# phase.
+
+LATE_STRIKE_S = 2.127
+
+
+@pytest.fixture(scope="module")
+def quad30():
+    return build_frame(preset("quad").with_({"ice.thickness": 0.03, "spacer.model": "frame"}))
+
+
+def _spacing_near(times, at, half):
+    near = (times[1:] > at - half) & (times[1:] < at + half)
+    return np.diff(times)[near]
+
+
+def test_reference_samples_a_late_strike_finely(quad30, monkeypatch):
+    import reference.frame_solve as frame_solve
+    monkeypatch.setattr(frame_solve, "IMPACT_PHASE_S", 0.5)
+    run = frame_solve.solve_frame(quad30, t_end=3.0)
+    assert run.status is Status.SUCCESS
+    # Coarse while the arms rest, fine where one strikes again.
+    assert np.allclose(_spacing_near(run.times, 1.75, 0.2), COARSE_SAMPLE_S)
+    assert _spacing_near(run.times, LATE_STRIKE_S + 0.003, 0.002).max() <= 1.001 * FINE_SAMPLE_S
+
+
+def test_multibody_undoes_a_coarse_piece_with_a_strike_and_steps_it_finely(quad30):
+    from multibody.frame_solve import solve_frame
+    # A fine step of 1e-4 s keeps the test fast; the switching is the same.
+    run = solve_frame(quad30, fine_step=1e-4, impact_phase_end=0.5, t_end=3.0)
+    assert run.status is Status.SUCCESS
+    assert np.allclose(_spacing_near(run.times, 1.8, 0.15), 1e-3)          # coarse, resting
+    assert np.allclose(_spacing_near(run.times, LATE_STRIKE_S, 0.02), 1e-4)  # fine, striking
+    # The undone coarse piece's steps are counted, its samples are not kept.
+    assert run.stats["steps"] > len(run.times) - 1
