@@ -11,8 +11,9 @@ coordinates (an ODE, n + 3 DOF) with scipy's integrators, the multibody engine r
 revolute joints (an index-3 DAE) with Exudyn's implicit integrators, the only ones that take
 joints.  Each *line* is one method swept over its accuracy parameter: the reference's adaptive
 methods over rtol (atol = rtol × :data:`ATOL_PER_RTOL`), Exudyn's GeneralizedAlpha at several
-spectral radii ρ∞ and TrapezoidalIndex2 (no numerical damping) over the step of the impact
-phase (``fine_step``; the step after it stays at its default, 1 ms).
+spectral radii ρ∞ and TrapezoidalIndex2 (no numerical damping) over the step of the fine
+phases (``fine_step``: the impact phase and while the arms strike or ring; the coarse step
+stays at its default, 1 ms).
 
 Errors are relative, against a converged reference (LSODA at :data:`REFERENCE_RTOL`), of the max
 rotation, the static rotation and the peak clamp force, as the runs report them (the reference
