@@ -263,11 +263,10 @@ def _integrate(model: FrameModel, ss, system: FrameSystem, fine_end: float, t_en
     the arms bounce on their stops in trains whose timing any perturbation shifts: triple
     60 mm, 2e-5 s steps restarted every 0.1 s from 2.5 s, or made coarse after a 0.1 s quiet
     span at 3.1 s, 0.16 s before the next train: 2.4-2.6 kN off the reference at 3.4-3.5 s;
-    one fine solve through it: 46 N.  The run
-    then goes on in coarse pieces of :data:`COARSE_PIECE_S` at ``h``; one in which an arm
-    struck its stop, or came within :data:`APPROACH_MARGIN` of it moving outwards faster than
-    :data:`APPROACH_RATE`, is undone (the state before it restored) and run again as a fine
-    phase until quiet.
+    one fine solve through it: 46 N.  The run then goes on in coarse pieces of
+    :data:`COARSE_PIECE_S` at ``h``; one in which an arm struck its stop, or came within
+    :data:`APPROACH_MARGIN` of it moving outwards faster than :data:`APPROACH_RATE`, is undone
+    (the state before it restored) and run again as a fine phase until quiet.
 
     Returns
     -------

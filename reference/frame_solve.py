@@ -172,7 +172,7 @@ def _integrate_pieces(system: FrameSystem, f, integrate, y0: np.ndarray, t_end: 
                       timeout: float | None):
     """The run in pieces, each sampled finely and thinned where its arms do not ring.
 
-    The impact phase (:data:`IMPACT_PHASE_S`) keeps every fine sample, as before; each later
+    The impact phase (:data:`IMPACT_PHASE_S`) keeps every fine sample; each later
     piece keeps its coarse samples (every :data:`COARSE_SAMPLE_S`) plus the fine ones that
     :func:`reference.frame_rings.ringing` marks: where an arm strikes its stop and while the
     ring lasts.  ``integrate(y_start, grid, timeout)`` runs one piece of ``y' = f(t, y)``.
@@ -206,7 +206,7 @@ def _integrate_pieces(system: FrameSystem, f, integrate, y0: np.ndarray, t_end: 
             keep = np.ones(len(t), dtype=bool)
         else:
             psi = q[:, 3:] - q[:, 2:3]
-            keep = ringing(t, psi, torque, system.block_angle, peak, before=psi[0])
+            keep = ringing(t, psi, torque, system.block_angle, peak)
             keep[::stride] = True
             keep[-1] = True
         keep[0] = True
