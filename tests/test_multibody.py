@@ -401,7 +401,10 @@ def test_eigenvalues_match_closed_form_linearisation(system, default_run):
 # ------------------------------------------------------------------ independence
 
 ALLOWED_REFERENCE = {"reference.scene", "reference.cable", "reference.lumping", "reference.result",
-                     "reference.common", "reference.sampling", "reference.frame_system"}
+                     "reference.common", "reference.sampling", "reference.frame_system",
+                     # Where the frame's stops ring: a sampling rule each engine applies to its
+                     # own histories (like reference.sampling), no equations of motion.
+                     "reference.frame_rings"}
 
 
 def test_multibody_imports_only_shared_reference_modules():
