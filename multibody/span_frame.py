@@ -271,9 +271,10 @@ def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", 
                       message=message, stats=stats, wall_time_s=wall, extras=extras)
 
 
-RELAXATION_PHASES = ((20.0, 0.05), (100.0, 1.0))
+RELAXATION_PHASES = ((20.0, 0.05), (100.0, 1.0), (1000.0, 10.0))
 """(duration [s], step [s]) of the dynamic relaxation that finds the static state after a run
-when Exudyn's static solver does not (:func:`static_span_frame`)."""
+when Exudyn's static solver does not (:func:`static_span_frame`): the last phase empties the
+slowest swing (twin 60 mm, 85° from rest, still moved at 1.2e-7 m/s after the first two)."""
 RELAXED_VELOCITY = 1e-8
 """Largest |velocity| of an accepted relaxed state [m/s, rad/s]."""
 
