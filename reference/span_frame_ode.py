@@ -33,6 +33,7 @@ import numpy as np
 from scipy import sparse
 
 from reference.frame_ode import body_forces, body_mass_matrix, clamp_points, hinge_torque, kinematics
+from reference.span_frame_scalar import FrameStations
 from reference.span_frame_system import SpanFrameSystem
 from reference.span_ode import SpanEquations, link_kinematics, link_law, nodal_forces
 from reference.span_ode import energy as span_energy
@@ -73,6 +74,10 @@ class SpanFrameEquations:
         setattr_(self, "weight", chains.weight[:, columns].T.copy())
         setattr_(self, "columns", columns)
         setattr_(self, "nominal", np.stack([s.frame.nominal_x, s.frame.nominal_z], axis=1))
+        # The single-state path: the chains' node arrays, refilled per call, and the frames
+        # on floats.
+        setattr_(self, "node_buffers", (np.zeros(chains.n_dof), np.zeros(chains.n_dof)))
+        setattr_(self, "stations", FrameStations(self))
 
     def split(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(kept coordinates (..., n_kept), frame coordinates (..., S, n+3)) of a minimal vector."""
@@ -115,13 +120,15 @@ def _frame_terms(eqf: SpanFrameEquations, q, u, on_clamps, moved):
 
 
 def accelerations(eqf: SpanFrameEquations, q: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """U' of one state (n_minimal,) [m/s^2, rad/s^2]."""
-    q_full, v_full, moved = _chain_state(eqf, q, u)
+    """U' of one state (n_minimal,) [m/s^2, rad/s^2]: the integrators' path, the frames' terms
+    on floats (:mod:`reference.span_frame_scalar`, equal to the array form of
+    :func:`_frame_terms` to round-off)."""
+    q_full, v_full = eqf.node_buffers
+    q_full[eqf.kept], v_full[eqf.kept] = q[:eqf.n_kept], u[:eqf.n_kept]
+    eqf.stations.place(q.tolist(), u.tolist(), q_full, v_full)
     force = nodal_forces(eqf.chain_equations, q_full, v_full)
-    on_clamps = np.stack([force[eqf.slaved_x], force[eqf.slaved_z]], axis=-1)   # (S, n, 2)
-    generalized, mass = _frame_terms(eqf, q, u, on_clamps, moved)
-    frame_acc = np.linalg.solve(mass, generalized[..., None])[..., 0]
-    return np.concatenate([force[eqf.kept] * eqf.inv_mass_kept, frame_acc.ravel()])
+    return np.concatenate([force[eqf.kept] * eqf.inv_mass_kept,
+                           eqf.stations.accelerations(force)])
 
 
 def rhs(t: float, y: np.ndarray, eqf: SpanFrameEquations) -> np.ndarray:

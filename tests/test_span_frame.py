@@ -184,3 +184,33 @@ def test_the_relaxed_static_state_is_the_references_static_state():
     reference, _ = chain_state(SpanFrameEquations(system), q, np.zeros_like(q))
     assert np.max(np.abs(reference)) > 0.1                   # the shed moved the span [m]
     np.testing.assert_allclose(relaxed, reference, atol=1e-6)
+
+
+@pytest.mark.parametrize("bundle", ["twin", "triple", "quad"])
+def test_the_float_path_is_the_array_form(bundle):
+    # accelerations() runs the frames on floats (reference.span_frame_scalar); the array form
+    # assembled here from the definitions: chain state, chains' forces, Lagrange's equations.
+    from reference.frame_ode import body_forces, body_mass_matrix
+    from reference.span_ode import nodal_forces
+    system = _system(bundle, **{"spacer.positions": (1 / 3, 2 / 3)})
+    eqf = SpanFrameEquations(system)
+    rng = np.random.default_rng(11)
+    frame, k = system.frame, eqf.n_minimal
+    branches = set()
+    for _ in range(6):
+        q, u = rng.normal(0.0, 0.02, k), rng.normal(0.0, 0.5, k)
+        frames = q[eqf.n_kept:].reshape(system.n_stations, system.n + 3)
+        frames[:, 3:] += rng.choice([-1.0, 1.0], frames[:, 3:].shape) * 1.05 * frame.block_angle
+        psi = frames[:, 3:] - frames[:, 2:3]
+        branches |= set((np.abs(psi) > frame.block_angle).ravel().tolist())
+        q_full, v_full = chain_state(eqf, q, u)
+        force = nodal_forces(eqf.chain_equations, q_full, v_full)
+        on_clamps = np.stack([force[eqf.slaved_x], force[eqf.slaved_z]], axis=-1)
+        fq, fu = eqf.split(q)[1], eqf.split(u)[1]
+        generalized = body_forces(frame, fq, fu, eqf.node_mass, on_clamps)
+        frame_acc = np.linalg.solve(body_mass_matrix(frame, fq, eqf.node_mass),
+                                    generalized[..., None])[..., 0]
+        expected = np.concatenate([force[eqf.kept] * eqf.inv_mass_kept, frame_acc.ravel()])
+        got = rhs(0.0, np.concatenate([q, u]), eqf)[k:]
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    assert branches == {True, False}          # both hinge branches were reached
