@@ -34,8 +34,14 @@ from reference.span_frame_ode import (SpanFrameEquations, chain_state, clamp_for
                                       hinge_histories, jacobian_sparsity, rhs, static_residual)
 from reference.span_frame_system import SpanFrameSystem, span_frame_sample_times
 from reference.span_ode import SpanEquations, link_histories
-from reference.span_solve import (DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL,
-                                  STATIC_FORCE_TOLERANCE_N, _add_stats, check_method)
+from reference.span_solve import (DEFAULT_ATOL, DEFAULT_METHOD, STATIC_FORCE_TOLERANCE_N,
+                                  add_phase_stats, check_method)
+
+DEFAULT_RTOL = 1e-7
+"""Default relative tolerance [-], the lumped frame's: the span's 1e-5 (chosen for the bars)
+does not resolve the arms' strikes on their stops.  Triple 60 mm, the clamp forces over
+0-0.5 s against rtol 1e-9: 1 337 N off at 1e-5, 4.2 N at 1e-7; a 10 s run at 1e-7 took 64.7 s
+CPU (16 653 steps)."""
 
 SETTINGS = ("rtol", "atol", "t_end", "timeout", "max_step")
 """What :func:`solve_span_frame` takes beyond the method (no ``jac``: finite differences only)."""
@@ -83,8 +89,8 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
     system : SpanFrameSystem
     method : {"Radau", "BDF", "LSODA", "RK45", "DOP853"}
     rtol, atol : float, optional
-        Tolerances (atol in m, rad and their rates); default the span's,
-        :data:`reference.span_solve.DEFAULT_RTOL` / ``DEFAULT_ATOL``.
+        Tolerances (atol in m, rad and their rates); default :data:`DEFAULT_RTOL` and the
+        span's :data:`reference.span_solve.DEFAULT_ATOL`.
     t_end : float
         End time [s].
     timeout : float, optional
@@ -131,7 +137,7 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
         if dense is not None:
             ts.extend(dense.ts[1:])
             interpolants.extend(dense.interpolants)
-        stats = _add_stats(stats, p_stats)
+        stats = add_phase_stats(stats, p_stats)
         wall += p_wall
         if not status.ok or len(p_times) < len(phase_grid):
             break

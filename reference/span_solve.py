@@ -142,7 +142,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
         if dense is not None:
             ts.extend(dense.ts[1:])
             interpolants.extend(dense.interpolants)
-        stats = _add_stats(stats, p_stats)
+        stats = add_phase_stats(stats, p_stats)
         wall += p_wall
         if not status.ok or len(p_times) < len(phase_grid):
             break
@@ -168,7 +168,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     )
 
 
-def _add_stats(total: dict, part: dict) -> dict:
+def add_phase_stats(total: dict, part: dict) -> dict:
     """Solver counts of two phases added (None, unknown, stays None)."""
     if not total:
         return dict(part)
