@@ -78,9 +78,10 @@ class SpanFrameSystem:
     def __getattr__(self, name: str):
         # Only called for names this class does not define: the chains' (a frozen dataclass
         # keeps its fields in __dict__, so this never shadows them).
-        if name.startswith("__"):
+        chains = self.__dict__.get("chains")
+        if name.startswith("__") or chains is None:    # copy and pickle probe before __init__
             raise AttributeError(name)
-        return getattr(self.__dict__["chains"], name)
+        return getattr(chains, name)
 
     @property
     def scene(self) -> Scene:
