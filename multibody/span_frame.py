@@ -275,8 +275,11 @@ RELAXATION_PHASES = ((20.0, 0.05), (100.0, 1.0), (1000.0, 10.0))
 """(duration [s], step [s]) of the dynamic relaxation that finds the static state after a run
 when Exudyn's static solver does not (:func:`static_span_frame`): the last phase empties the
 slowest swing (twin 60 mm, 85° from rest, still moved at 1.2e-7 m/s after the first two)."""
-RELAXED_VELOCITY = 1e-8
-"""Largest |velocity| of an accepted relaxed state [m/s, rad/s]."""
+RELAXED_VELOCITY = 1e-6
+"""Largest |velocity| of an accepted relaxed state [m/s, rad/s].  The slowest swing of a span
+(~0.1 Hz, 0.6 rad/s) moving at 1e-6 m/s is at most ~2e-6 m from its rest: three orders below
+the engine bar's 1e-3 m and 0.05°.  (1e-8 refused twin 30 mm after 1120 s of relaxation at
+5.2e-8 m/s: Newton's force tolerance leaves a residual drift at that level.)"""
 
 
 def _relax(model: SpanFrameModel) -> None:
