@@ -1,7 +1,7 @@
 """Solving the span with frames (docs/model.md §13, §15) with scipy's integrators.
 
-The ODE of :mod:`reference.span_frame_ode` runs through the span's stepping loop
-(:func:`reference.solve.step_loop`), phase by phase between the release times of docs/model.md
+The ODE of :mod:`reference.span_frame_ode` runs through the span's phase loop
+(:func:`reference.span_solve.integrate_phases`), phase by phase between the release times of docs/model.md
 §16, like :func:`reference.span_solve.solve_span`.  The implicit methods take scipy's
 finite-difference Jacobian on the structural pattern of :func:`reference.span_frame_ode.jacobian_sparsity`
 (LSODA, which takes no pattern, its own dense one).
@@ -25,17 +25,16 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.integrate import OdeSolution
 
 from reference.frame_solve import damped_newton
-from reference.result import MethodError, StaticResult, StaticSolveError, Status, Trajectory
-from reference.solve import finish_history, step_loop
+from reference.result import StaticResult, StaticSolveError, Trajectory
+from reference.solve import finish_history
 from reference.span_frame_ode import (SpanFrameEquations, chain_state, clamp_forces,
                                       hinge_histories, jacobian_sparsity, rhs, static_residual)
 from reference.span_frame_system import SpanFrameSystem, span_frame_sample_times
 from reference.span_ode import SpanEquations, link_histories
-from reference.span_solve import (DEFAULT_ATOL, DEFAULT_METHOD, STATIC_FORCE_TOLERANCE_N,
-                                  add_phase_stats, check_method)
+from reference.span_solve import (DEFAULT_METHOD, STATIC_FORCE_TOLERANCE_N, check_method,
+                                  check_tolerances, integrate_phases)
 
 DEFAULT_RTOL = 1e-7
 """Default relative tolerance [-], the lumped frame's: the span's 1e-5 (chosen for the bars)
@@ -104,46 +103,19 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
         Module docstring: the span's layout, clamp forces as member forces.
     """
     solver_class, implicit = check_method(method, "fd")
-    rtol = DEFAULT_RTOL if rtol is None else rtol
-    atol = DEFAULT_ATOL if atol is None else atol
-    if not (np.isfinite(t_end) and t_end > 0):
-        raise MethodError(f"t_end = {t_end!r}: must be a finite number > 0 [s]")
-    for name, tol in (("rtol", rtol), ("atol", atol)):
-        if not (np.isfinite(tol) and tol > 0):
-            raise MethodError(f"{name} = {tol!r}: must be a finite number > 0")
+    rtol, atol = check_tolerances(rtol, atol, t_end, DEFAULT_RTOL)
     k = SpanFrameEquations(system).n_minimal
-    grid = span_frame_sample_times(t_end)
-    bounds = (0.0, *system.release_instants(t_end), t_end)
-    y_start = np.concatenate([iced_equilibrium(system), np.zeros(k)])
-    times_parts, y_parts, ts, interpolants = [], [], [0.0], []
-    stats: dict = {}
-    wall, status, message = 0.0, None, ""
-    for j, (t0, t1) in enumerate(zip(bounds[:-1], bounds[1:])):
+
+    def phase(t0: float):
         eqf = SpanFrameEquations(system.at(t0))
-        options = {"jac_sparsity": jacobian_sparsity(eqf)} if implicit and method != "LSODA" else {}
-        inner = grid[(grid > t0) & (grid < t1)]
-        phase_grid = np.concatenate([[t0], inner, [t1]])
-        left = None if timeout is None else timeout - wall
-        if left is not None and left <= 0.0:
-            status, message = Status.TIMEOUT, (f"wall-clock limit {timeout:g} s reached at "
-                                               f"t = {t0:g} s")
-            break
-        p_times, p_y, dense, status, message, p_stats, p_wall = step_loop(
-            solver_class, method, lambda t, y, eqf=eqf: rhs(t, y, eqf), y_start, phase_grid,
-            rtol=rtol, atol=atol, max_step=max_step, timeout=left, n_dof=k, options=options)
-        first = 0 if j == 0 else 1
-        times_parts.append(p_times[first:])
-        y_parts.append(p_y[first:])
-        if dense is not None:
-            ts.extend(dense.ts[1:])
-            interpolants.extend(dense.interpolants)
-        stats = add_phase_stats(stats, p_stats)
-        wall += p_wall
-        if not status.ok or len(p_times) < len(phase_grid):
-            break
-        y_start = p_y[-1]
-    times, y = np.concatenate(times_parts), np.concatenate(y_parts)
-    dense = OdeSolution(ts, interpolants) if interpolants else None
+        sparse = implicit and method != "LSODA"      # LSODA takes no pattern
+        return (solver_class, lambda t, y, eqf=eqf: rhs(t, y, eqf),
+                {"jac_sparsity": jacobian_sparsity(eqf)} if sparse else {})
+
+    y_start = np.concatenate([iced_equilibrium(system), np.zeros(k)])
+    times, y, dense, status, message, stats, wall = integrate_phases(
+        system, method, phase, y_start, span_frame_sample_times(t_end), t_end, n_dof=k,
+        rtol=rtol, atol=atol, max_step=max_step, timeout=timeout)
     # The clamp forces after the last release (the node masses of t_end); a propagating shed
     # ends long before the impact phase does (docs/model.md §16).
     eqf = SpanFrameEquations(system.at(t_end))
@@ -158,8 +130,9 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
                 "jacobian": "fd" if implicit else None,
                 "max_step": None if np.isinf(max_step) else max_step,
                 "segments": system.segments}
-    if bounds[1:-1]:
-        settings["release_instants"] = len(bounds) - 2
+    releases = system.release_instants(t_end)
+    if releases:
+        settings["release_instants"] = len(releases)
     extras = {"max_link_tension_N": max_tension, "min_link_tension_N": min_tension,
               "support_reactions_N": reactions, "hinge_rotation_deg": psi,
               "hinge_torque_Nm": torque, "frame_rotation_deg": phi,

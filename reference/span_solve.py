@@ -106,26 +106,83 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
         ``"support_reactions_N"`` (n_t, n, 2, 3) [N].
     """
     solver_class, implicit = check_method(method, jac)
-    rtol = DEFAULT_RTOL if rtol is None else rtol
+    rtol, atol = check_tolerances(rtol, atol, t_end, DEFAULT_RTOL)
+    dof = system.n_dof
+
+    def phase(t0: float):
+        eq = SpanEquations(system.at(t0))
+        cls, options = _solver(eq, method, jac) if implicit else (solver_class, {})
+        return cls, lambda t, y, eq=eq: rhs(t, y, eq), options
+
+    # At rest in the iced statics; the shedding is in the weights.
+    times, y, dense, status, message, stats, wall = integrate_phases(
+        system, method, phase, np.zeros(2 * dof), sample_times(t_end), t_end, n_dof=dof,
+        rtol=rtol, atol=atol, max_step=max_step, timeout=timeout)
+    eq = SpanEquations(system)  # member forces do not depend on the node values
+    times, y, forces, status, message = finish_history(
+        times, y, dense, dof, lambda q, v: member_forces(eq, q, v), status, message)
+    coords, vels = y[:, :dof], y[:, dof:]
+    settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if implicit else None,
+                "max_step": None if np.isinf(max_step) else max_step,
+                "segments": system.segments}
+    releases = system.release_instants(t_end)
+    if releases:
+        settings["release_instants"] = len(releases)
+    max_tension, min_tension, reactions = link_histories(eq, coords, vels)
+    extras = {"max_link_tension_N": max_tension, "min_link_tension_N": min_tension,
+              "support_reactions_N": reactions}
+    return Trajectory(
+        engine="reference", method=method, settings=settings, times=times, coordinates=coords,
+        velocities=vels, member_forces=forces, status=status,
+        message=message, stats=stats, wall_time_s=wall, extras=extras,
+    )
+
+
+def check_tolerances(rtol: float | None, atol: float | None, t_end: float,
+                     default_rtol: float) -> tuple[float, float]:
+    """rtol (default ``default_rtol``) and atol (default :data:`DEFAULT_ATOL`) of a span run,
+    or MethodError naming the one that is not a finite number > 0 (t_end too)."""
+    rtol = default_rtol if rtol is None else rtol
     atol = DEFAULT_ATOL if atol is None else atol
     if not (np.isfinite(t_end) and t_end > 0):
         raise MethodError(f"t_end = {t_end!r}: must be a finite number > 0 [s]")
     for name, tol in (("rtol", rtol), ("atol", atol)):
         if not (np.isfinite(tol) and tol > 0):
             raise MethodError(f"{name} = {tol!r}: must be a finite number > 0")
-    dof = system.n_dof
-    grid = sample_times(t_end)
-    # docs/model.md §16: no step across a release; the run stops at every t_j and restarts with
-    # the new node values from the state there (velocity unchanged).
+    return rtol, atol
+
+
+def integrate_phases(system, method: str, phase, y_start: np.ndarray, grid: np.ndarray,
+                     t_end: float, *, n_dof: int, rtol: float, atol: float, max_step: float,
+                     timeout: float | None):
+    """A span run through scipy's stepping loop, phase by phase between the release times.
+
+    docs/model.md §16: no step across a release; the run stops at every t_j and restarts with
+    the new node values from the state there (velocity unchanged).
+
+    Parameters
+    ----------
+    system
+        A span system (bars or frames): its ``release_instants``.
+    phase : callable
+        ``phase(t0) -> (solver class, f(t, y), options)`` for the phase that starts at t0.
+    y_start : numpy.ndarray
+        First-order state at t = 0.
+    grid : numpy.ndarray
+        Sample times of the whole run [s].
+
+    Returns
+    -------
+    tuple
+        (times, states, dense output or None, status, message, solver stats, wall [s]).
+    """
     bounds = (0.0, *system.release_instants(t_end), t_end)
-    y_start = np.zeros(2 * dof)  # at rest in the iced statics; the shedding is in the weights
     times_parts, y_parts, ts, interpolants = [], [], [0.0], []
     stats: dict = {}
     wall = 0.0
     status, message = None, ""
     for k, (t0, t1) in enumerate(zip(bounds[:-1], bounds[1:])):
-        eq = SpanEquations(system.at(t0))
-        solver_class, options = _solver(eq, method, jac) if implicit else (solver_class, {})
+        solver_class, f, options = phase(t0)
         inner = grid[(grid > t0) & (grid < t1)]
         phase_grid = np.concatenate([[t0], inner, [t1]])
         left = None if timeout is None else timeout - wall
@@ -134,8 +191,8 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
                                                f"t = {t0:g} s")
             break
         p_times, p_y, dense, status, message, p_stats, p_wall = step_loop(
-            solver_class, method, lambda t, y, eq=eq: rhs(t, y, eq), y_start, phase_grid,
-            rtol=rtol, atol=atol, max_step=max_step, timeout=left, n_dof=dof, options=options)
+            solver_class, method, f, y_start, phase_grid, rtol=rtol, atol=atol,
+            max_step=max_step, timeout=left, n_dof=n_dof, options=options)
         first = 0 if k == 0 else 1  # a restart's first sample is the last one of the phase before
         times_parts.append(p_times[first:])
         y_parts.append(p_y[first:])
@@ -147,25 +204,9 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
         if not status.ok or len(p_times) < len(phase_grid):
             break
         y_start = p_y[-1]
-    times, y = np.concatenate(times_parts), np.concatenate(y_parts)
     dense = OdeSolution(ts, interpolants) if interpolants else None
-    eq = SpanEquations(system)  # member forces do not depend on the node values
-    times, y, forces, status, message = finish_history(
-        times, y, dense, dof, lambda q, v: member_forces(eq, q, v), status, message)
-    coords, vels = y[:, :dof], y[:, dof:]
-    settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if implicit else None,
-                "max_step": None if np.isinf(max_step) else max_step,
-                "segments": system.segments}
-    if bounds[1:-1]:
-        settings["release_instants"] = len(bounds) - 2
-    max_tension, min_tension, reactions = link_histories(eq, coords, vels)
-    extras = {"max_link_tension_N": max_tension, "min_link_tension_N": min_tension,
-              "support_reactions_N": reactions}
-    return Trajectory(
-        engine="reference", method=method, settings=settings, times=times, coordinates=coords,
-        velocities=vels, member_forces=forces, status=status,
-        message=message, stats=stats, wall_time_s=wall, extras=extras,
-    )
+    return (np.concatenate(times_parts), np.concatenate(y_parts), dense, status, message,
+            stats, wall)
 
 
 def add_phase_stats(total: dict, part: dict) -> dict:
