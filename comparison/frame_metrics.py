@@ -69,14 +69,21 @@ def frame_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict[
     # own equilibrium (quad 30 mm: 17.95 mm): the start, not Delta f.
     z_shed = trajectory.coordinates[:, system.n + system.shed_index]
     out[JUMP_KEY] = max_jump_m(z_shed, float(z_shed[0]))
+    out.update(frame_extra_metrics(system, trajectory, out["max_spacer_force_N"]))
+    return out
+
+
+def frame_extra_metrics(system, trajectory: Trajectory, clamp_force: float) -> dict[str, float]:
+    """The §15 keys of a frame run, lumped or span: ``clamp_force`` (its largest pin force
+    [N], the run's ``max_spacer_force_N``) and every hinge's history in the extras
+    ``hinge_rotation_deg`` and ``hinge_torque_Nm``."""
     psi = trajectory.extras["hinge_rotation_deg"]
-    out.update({
-        "max_clamp_force_N": out["max_spacer_force_N"],
+    return {
+        "max_clamp_force_N": clamp_force,
         "max_hinge_torque_Nm": float(np.max(np.abs(trajectory.extras["hinge_torque_Nm"]))),
         "max_hinge_rotation_deg": float(np.max(np.abs(psi))),
         "time_blocked_s": time_blocked(trajectory.times, psi, np.degrees(system.block_angle)),
-    })
-    return out
+    }
 
 
 def frame_histories(system, trajectory: Trajectory) -> Histories:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from comparison.frame_metrics import FRAME_EXTRA_KEYS, time_blocked
+from comparison.frame_metrics import FRAME_EXTRA_KEYS, frame_extra_metrics
 from comparison.histories import Histories
 from comparison.jump_metrics import JUMP_KEYS, SPAN_LINK_KEYS, span_jump_metrics
 from comparison.metrics import METRIC_KEYS
@@ -27,13 +27,7 @@ def span_frame_metrics(system, trajectory: Trajectory, static: StaticResult) -> 
     """The span's metrics of one run with frames, and the §15 keys over all its hinges."""
     out = {**compute_span_metrics(system, trajectory, static.coordinates, static.forces),
            **span_jump_metrics(system, trajectory)}
-    psi = trajectory.extras["hinge_rotation_deg"]
-    out.update({
-        "max_clamp_force_N": out["max_spacer_force_N"],
-        "max_hinge_torque_Nm": float(np.max(np.abs(trajectory.extras["hinge_torque_Nm"]))),
-        "max_hinge_rotation_deg": float(np.max(np.abs(psi))),
-        "time_blocked_s": time_blocked(trajectory.times, psi, np.degrees(system.block_angle)),
-    })
+    out.update(frame_extra_metrics(system, trajectory, out["max_spacer_force_N"]))
     return out
 
 
