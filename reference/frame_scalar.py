@@ -93,10 +93,8 @@ class FrameRhs:
             fx = -px - d1 * vx - d2 * vx * abs(vx)
             fz = -load - d1 * vz - d2 * vz * abs(vz)
             psi, rate = beta - phi, ub - uphi
-            past = abs(psi) - self.block
-            torque = -self.k_hinge * psi - self.c_hinge * rate
-            if past > 0.0:
-                torque -= self.k_stop * past if psi > 0.0 else -self.k_stop * past
+            torque = hinge_torque_float(psi, rate, self.k_hinge, self.k_stop, self.block,
+                                        self.c_hinge)
             b2 = ub * ub
             # Each point's force plus its d'Alembert share -m kappa (reference.frame_ode).
             apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
@@ -116,28 +114,63 @@ class FrameRhs:
             a22 += on_hinge * (hx0 * hx0 + hz0 * hz0)
             columns.append((moment * dex, moment * dez, moment * (dhx * dex + dhz * dez)))
             diag.append(self.j_arm + m_arm * a * a / 4 + m * a * a)
-        # Schur complement of the arm block: S = A - B D^-1 B^T, r = f_A - B D^-1 f_arm.
-        tot = self.total
-        s00, s01, s02, s11, s12, s22 = tot, 0.0, a02, tot, a12, a22
-        r0, r1, r2 = f0, f1, f2
-        for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag):
-            s00 -= b0 * b0 / d
-            s01 -= b0 * b1 / d
-            s02 -= b0 * b2_ / d
-            s11 -= b1 * b1 / d
-            s12 -= b1 * b2_ / d
-            s22 -= b2_ * b2_ / d
-            r0 -= b0 * fa / d
-            r1 -= b1 * fa / d
-            r2 -= b2_ * fa / d
-        # Cramer's rule on the symmetric 3 x 3.
-        c00 = s11 * s22 - s12 * s12
-        c01 = s02 * s12 - s01 * s22
-        c02 = s01 * s12 - s02 * s11
-        det = s00 * c00 + s01 * c01 + s02 * c02
-        ax = (c00 * r0 + c01 * r1 + c02 * r2) / det
-        az = (c01 * r0 + (s00 * s22 - s02 * s02) * r1 + (s01 * s02 - s00 * s12) * r2) / det
-        aphi = (c02 * r0 + (s01 * s02 - s00 * s12) * r1 + (s00 * s11 - s01 * s01) * r2) / det
-        arms = [(fa - (b0 * ax + b1 * az + b2_ * aphi)) / d
-                for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag)]
-        return np.array(state[k:] + [ax, az, aphi] + arms)
+        return np.array(state[k:] + solve_arrow(self.total, a02, a12, a22, (f0, f1, f2),
+                                                columns, f_arm, diag))
+
+
+def hinge_torque_float(psi: float, rate: float, k_hinge: float, k_stop: float, block: float,
+                       c_hinge: float) -> float:
+    """M of one hinge on its arm [N m] (docs/model.md §15), on floats:
+    -K_theta psi - K_stop sign(psi) max(|psi| - psi_b, 0) - c_theta psi'."""
+    past = abs(psi) - block
+    torque = -k_hinge * psi - c_hinge * rate
+    if past > 0.0:
+        torque -= k_stop * past if psi > 0.0 else -k_stop * past
+    return torque
+
+
+def solve_arrow(total: float, a02: float, a12: float, a22: float, frame_forces, columns,
+                f_arm, diag) -> list:
+    """u' of M u' = f for the frame's arrow-shaped mass matrix, on floats (module docstring).
+
+    Parameters
+    ----------
+    total : float
+        M[0, 0] = M[1, 1], every mass of the frame model [kg].
+    a02, a12, a22 : float
+        M[0, 2], M[1, 2], M[2, 2] [kg m, kg m, kg m^2].
+    frame_forces : tuple of 3 floats
+        f on (x_C, z_C, phi) [N, N, N m].
+    columns : list of (float, float, float)
+        Per arm, B's column (M[0, 3+i], M[1, 3+i], M[2, 3+i]).
+    f_arm, diag : list of float
+        Per arm, f on beta_i [N m] and M[3+i, 3+i] [kg m^2].
+
+    Returns
+    -------
+    list of float
+        (x_C'', z_C'', phi'', beta_1'' ... beta_n'').
+    """
+    # Schur complement of the arm block: S = A - B D^-1 B^T, r = f_A - B D^-1 f_arm.
+    s00, s01, s02, s11, s12, s22 = total, 0.0, a02, total, a12, a22
+    r0, r1, r2 = frame_forces
+    for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag):
+        s00 -= b0 * b0 / d
+        s01 -= b0 * b1 / d
+        s02 -= b0 * b2_ / d
+        s11 -= b1 * b1 / d
+        s12 -= b1 * b2_ / d
+        s22 -= b2_ * b2_ / d
+        r0 -= b0 * fa / d
+        r1 -= b1 * fa / d
+        r2 -= b2_ * fa / d
+    # Cramer's rule on the symmetric 3 x 3.
+    c00 = s11 * s22 - s12 * s12
+    c01 = s02 * s12 - s01 * s22
+    c02 = s01 * s12 - s02 * s11
+    det = s00 * c00 + s01 * c01 + s02 * c02
+    ax = (c00 * r0 + c01 * r1 + c02 * r2) / det
+    az = (c01 * r0 + (s00 * s22 - s02 * s02) * r1 + (s01 * s02 - s00 * s12) * r2) / det
+    aphi = (c02 * r0 + (s01 * s02 - s00 * s12) * r1 + (s00 * s11 - s01 * s01) * r2) / det
+    return [ax, az, aphi] + [(fa - (b0 * ax + b1 * az + b2_ * aphi)) / d
+                             for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag)]

@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from reference.frame_scalar import hinge_torque_float, solve_arrow
+
 
 class FrameStations:
     """Every station's frame for one state: clamp positions first, accelerations after.
@@ -91,10 +93,8 @@ class FrameStations:
                 m = self.mass[s][i]
                 total += m
                 fx, fz = float(force[self.slaved_x[s][i]]), float(force[self.slaved_z[s][i]])
-                past = abs(psi) - self.block
-                torque = -self.k_hinge * psi - self.c_hinge * rate
-                if past > 0.0:
-                    torque -= self.k_stop * past if psi > 0.0 else -self.k_stop * past
+                torque = hinge_torque_float(psi, rate, self.k_hinge, self.k_stop, self.block,
+                                            self.c_hinge)
                 b2 = ub * ub
                 apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
                 apz = m_arm * (g + w2 * hz + b2 * (a / 2) * ez)
@@ -113,26 +113,5 @@ class FrameStations:
                 a22 += on_hinge * (dhx * dhx + dhz * dhz)
                 columns.append((moment * dex, moment * dez, moment * (dhx * dex + dhz * dez)))
                 diag.append(self.j_arm + m_arm * a * a / 4 + m * a * a)
-            s00, s01, s02, s11, s12, s22 = total, 0.0, a02, total, a12, a22
-            r0, r1, r2 = f0, f1, f2
-            for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag):
-                s00 -= b0 * b0 / d
-                s01 -= b0 * b1 / d
-                s02 -= b0 * b2_ / d
-                s11 -= b1 * b1 / d
-                s12 -= b1 * b2_ / d
-                s22 -= b2_ * b2_ / d
-                r0 -= b0 * fa / d
-                r1 -= b1 * fa / d
-                r2 -= b2_ * fa / d
-            c00 = s11 * s22 - s12 * s12
-            c01 = s02 * s12 - s01 * s22
-            c02 = s01 * s12 - s02 * s11
-            det = s00 * c00 + s01 * c01 + s02 * c02
-            ax = (c00 * r0 + c01 * r1 + c02 * r2) / det
-            az = (c01 * r0 + (s00 * s22 - s02 * s02) * r1 + (s01 * s02 - s00 * s12) * r2) / det
-            aphi = (c02 * r0 + (s01 * s02 - s00 * s12) * r1 + (s00 * s11 - s01 * s01) * r2) / det
-            out.extend([ax, az, aphi])
-            out.extend((fa - (b0 * ax + b1 * az + b2_ * aphi)) / d
-                       for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag))
+            out.extend(solve_arrow(total, a02, a12, a22, (f0, f1, f2), columns, f_arm, diag))
         return out
