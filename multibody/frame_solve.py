@@ -84,17 +84,24 @@ def _node_reference(model: FrameModel) -> np.ndarray:
 
 
 def _solve_static(model: FrameModel) -> None:
-    scale = float(np.max(model.cables.weight))
+    solve_static_twice(model.mbs, static_settings(float(np.max(model.cables.weight))),
+                       "the frame model")
+
+
+def solve_static_twice(mbs, settings, label: str) -> None:
+    """Exudyn's static solve of a model with joints, twice, or StaticSolveError with its reason.
+
+    Twice: Exudyn's Newton test is relative to the start residual, so a second solve from the
+    first one's result meets the absolute tolerance in 1-2 iterations.
+    """
     try:
         with quiet():
-            # Twice: Exudyn's Newton test is relative to the start residual, so a second solve
-            # from the first one's result meets the absolute tolerance in 1-2 iterations.
             for _ in range(2):
-                model.mbs.SolveStatic(static_settings(scale), updateInitialValues=True)
+                mbs.SolveStatic(settings, updateInitialValues=True)
     except exu.SolverError as exc:
-        solver = model.mbs.sys.get("staticSolver")
+        solver = mbs.sys.get("staticSolver")
         reason = solver.GetErrorString().strip() if solver is not None else ""
-        raise StaticSolveError(f"Exudyn's static solver failed on the frame model: "
+        raise StaticSolveError(f"Exudyn's static solver failed on {label}: "
                                f"{reason or exc}") from None
 
 

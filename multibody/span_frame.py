@@ -42,7 +42,7 @@ from reference.result import MethodError, StaticResult, StaticSolveError, Trajec
 from reference.span_frame_system import CONTACT_SAMPLE_S, SpanFrameSystem
 
 from multibody.frame_build import FrameItems, add_frame, frame_sensors, pin_frame
-from multibody.frame_solve import DEFAULT_FINE_STEP, DEFAULT_STEP
+from multibody.frame_solve import DEFAULT_FINE_STEP, DEFAULT_STEP, solve_static_twice
 from multibody.methods import JOINT_METHODS, USER_FUNCTIONS
 from multibody.settings import quiet
 from multibody.solve import apply_options, final_status, run_phases
@@ -124,16 +124,7 @@ def build_span_frame(system: SpanFrameSystem, *, iced: bool = False,
 
 
 def _solve_static(model: SpanFrameModel) -> None:
-    try:
-        with quiet():
-            # Twice: Exudyn's Newton test is relative to its start residual (as the frame's).
-            for _ in range(2):
-                model.mbs.SolveStatic(span_static_settings(), updateInitialValues=True)
-    except exu.SolverError as exc:
-        solver = model.mbs.sys.get("staticSolver")
-        reason = solver.GetErrorString().strip() if solver is not None else ""
-        raise StaticSolveError(f"Exudyn's static solver failed on the span with frames: "
-                               f"{reason or exc}") from None
+    solve_static_twice(model.mbs, span_static_settings(), "the span with frames")
 
 
 def iced_state(system: SpanFrameSystem, uf: str = "symbolic") -> np.ndarray:
