@@ -23,11 +23,10 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-from comparison.commands.common import (add_execution_arguments, add_output_arguments, bundle_list,
-                                        check_workers, prepare_outputs, scene_from_args,
+from comparison.commands.common import (add_execution_arguments, add_output_arguments,
+                                        bundle_list, check_workers, scene_from_args, study_store,
                                         sweep_executor, thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
-from comparison.store import Store
 from comparison.studies import adequacy as study
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM
 from reference.scene import preset
@@ -97,8 +96,7 @@ def main(args: argparse.Namespace) -> int:
             variant.scene(bundle, thicknesses[0], args.segments, base)
     preset(bundles[0])
     out: Path = args.out
-    store = Store(args.store if args.store is not None else out / "store")
-    prepare_outputs(out, store.root)   # before the first run, not after the last
+    store = study_store(args)
     start = time.perf_counter()
     with sweep_executor(args):
         result = study.run_adequacy(

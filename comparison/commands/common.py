@@ -347,6 +347,16 @@ def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
                              "the store stays here (needs the cluster extra)")
 
 
+def study_store(args: argparse.Namespace):
+    """The study's run store (``--store``, default OUT/store), OUT and the store prepared
+    before the first run, not after the last (:func:`prepare_outputs`)."""
+    from comparison.store import Store   # the store only for the commands that keep one
+
+    store = Store(args.store if args.store is not None else args.out / "store")
+    prepare_outputs(args.out, store.root)
+    return store
+
+
 def check_workers(args: argparse.Namespace) -> None:
     """--workers in [1, MAX_WORKERS], and not beside --scheduler (the library's own check,
     :func:`comparison.bounds.check_workers`)."""

@@ -18,12 +18,10 @@ import math
 import sys
 from pathlib import Path
 
-from comparison.commands.common import (ArgumentError, add_execution_arguments,
-                                        add_output_arguments, bundle_list, check_workers,
-                                        number_list, prepare_outputs, sweep_executor,
-                                        thickness_list)
+from comparison.commands.common import (add_execution_arguments, add_output_arguments,
+                                        ArgumentError, bundle_list, check_workers, number_list,
+                                        study_store, sweep_executor, thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
-from comparison.store import Store
 from comparison.studies.frame_adequacy import FramePlan
 
 _DEFAULT = FramePlan()
@@ -94,8 +92,7 @@ def main(args: argparse.Namespace) -> int:
     plan = plan_from_args(args)
     check_workers(args)
     out: Path = args.out
-    store = Store(args.store if args.store is not None else out / "store")
-    prepare_outputs(out, store.root)   # before the first run, not after the last
+    store = study_store(args)
     with sweep_executor(args):
         result = run_frame_study(plan, store, workers=args.workers,
                                  progress=False if args.no_progress else None)

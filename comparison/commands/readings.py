@@ -17,12 +17,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from comparison.commands.common import (add_execution_arguments, add_output_arguments, bundle_list,
-                                        check_workers, prepare_outputs, specs_from_args,
-                                        sweep_executor,
-                                        thickness_list)
+from comparison.commands.common import (add_execution_arguments, add_output_arguments,
+                                        bundle_list, check_workers, specs_from_args, study_store,
+                                        sweep_executor, thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
-from comparison.store import Store
 from comparison.studies.reproduction import PAPER_BUNDLES, PAPER_THICKNESSES_MM, paper_grid
 
 
@@ -56,8 +54,7 @@ def main(args: argparse.Namespace) -> int:
     check_workers(args)
 
     out: Path = args.out
-    store = Store(args.store if args.store is not None else out / "store")
-    prepare_outputs(out, store.root)   # before the first run, not after the last
+    store = study_store(args)
     with sweep_executor(args):
         result = run_readings(grid, spec, store, workers=args.workers,
                               progress=False if args.no_progress else None)
