@@ -19,6 +19,7 @@ import numpy as np
 from scipy import sparse
 from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 from scipy.sparse.linalg import spsolve
+from threadpoolctl import threadpool_limits
 
 from reference.result import MethodError, Status, Trajectory
 from reference.sampling import sample_times
@@ -28,6 +29,14 @@ from reference.span_ode import (SpanEquations, energy, force_jacobians, jacobian
                                 jacobian_sparsity, link_histories, member_forces, nodal_forces,
                                 rhs)
 from reference.span_system import SpanSystem
+
+BLAS_THREADS = 1
+"""BLAS threads during a span run [-].  scipy's Radau multiplies its (3, 3) transformation
+into the n-by-3 stage matrix with ``ndarray.dot`` every Newton iteration; from a few hundred
+coordinates on OpenBLAS spreads that over its threads and spends more on waking them than on the
+product: the 3-span quad section (10 s) took 22.9 s CPU with two threads on this 2-core machine
+and 5.8 s with one (medians of 3, paired, same numbers).  The span's own linear algebra is
+banded LAPACK and sparse matrices, single-threaded either way."""
 
 METHODS: dict[str, tuple[type, bool]] = {
     "Radau": (Radau, True), "BDF": (BDF, True), "LSODA": (LSODA, True),
@@ -152,13 +161,15 @@ def check_tolerances(rtol: float | None, atol: float | None, t_end: float,
     return rtol, atol
 
 
+@threadpool_limits.wrap(limits=BLAS_THREADS, user_api="blas")
 def integrate_phases(system, method: str, phase, y_start: np.ndarray, grid: np.ndarray,
                      t_end: float, *, n_dof: int, rtol: float, atol: float, max_step: float,
                      timeout: float | None):
     """A span run through scipy's stepping loop, phase by phase between the release times.
 
     docs/model.md §16: no step across a release; the run stops at every t_j and restarts with
-    the new node values from the state there (velocity unchanged).
+    the new node values from the state there (velocity unchanged).  BLAS runs on
+    :data:`BLAS_THREADS` thread(s) meanwhile, whatever the caller had set.
 
     Parameters
     ----------

@@ -7,20 +7,24 @@
 * the banded Schur-complement solve of Radau's ``c I - J`` against SuperLU on the full matrix,
   and its half-bandwidth against the hand count 3n + 2;
 * BandedRadau against scipy's own Radau (SuperLU) over a short run;
-* the run's link histories (one pass over all samples) against the per-sample helpers.
+* the run's link histories (one pass over all samples) against the per-sample helpers;
+* a span run's BLAS threads, seen from inside its right-hand side.
 """
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy import sparse
-from scipy.integrate import Radau
+from scipy.integrate import RK45, Radau
 from scipy.sparse.linalg import splu
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from reference.ode import spacer_law
 from reference.scene import preset
 from reference.span_banded import BandedRadau, SpanBands
+from reference.span_solve import BLAS_THREADS, integrate_phases
 from reference.span_ode import (SpanEquations, force_jacobians, jacobian, link_histories,
                                 link_kinematics, link_law, link_tensions, member_kinematics,
                                 nodal_forces, rhs, string_forces, support_reactions)
@@ -197,3 +201,28 @@ def test_link_histories_match_the_per_sample_helpers(name):
         assert low[k] == pytest.approx(tension.min(), rel=1e-14, abs=1e-9)
         np.testing.assert_allclose(reactions[k], support_reactions(eq, q[k], v[k]),
                                    rtol=1e-13, atol=1e-9)
+
+
+def _blas_threads() -> int:
+    return max(pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas")
+
+
+def test_a_span_run_uses_one_blas_thread_whatever_the_caller_set():
+    # The caller asks for two threads; inside the run (seen from the right-hand side) BLAS has
+    # BLAS_THREADS, and the caller's setting is back afterwards.
+    with threadpool_limits(limits=2, user_api="blas"):
+        if _blas_threads() != 2:
+            pytest.skip("this BLAS does not take a thread count of 2")
+        seen = []
+
+        def decay(t, y):
+            seen.append(_blas_threads())
+            return -y
+
+        stub = SimpleNamespace(release_instants=lambda t_end: ())
+        times, *_ = integrate_phases(stub, "RK45", lambda t0: (RK45, decay, {}), np.ones(2),
+                                     np.linspace(0.0, 0.1, 3), 0.1, n_dof=1, rtol=1e-6,
+                                     atol=1e-9, max_step=np.inf, timeout=None)
+        after = _blas_threads()
+    assert times[-1] == 0.1 and seen
+    assert set(seen) == {BLAS_THREADS} and after == 2
