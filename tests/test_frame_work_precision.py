@@ -7,7 +7,8 @@ import math
 
 import pytest
 
-from comparison.studies.frame_work_precision import (LINES, Line, relative_errors, within_bar)
+from comparison.studies.frame_work_precision import FRAME, LINES
+from comparison.studies.line_study import Line
 
 from conftest import run_cli
 
@@ -15,8 +16,8 @@ REFERENCE = {"max_rotation_deg": 50.0, "static_rotation_deg": 40.0, "max_clamp_f
 
 
 def test_errors_are_relative_to_the_reference_and_nan_where_missing():
-    errors = relative_errors({"max_rotation_deg": 50.5, "static_rotation_deg": 40.0,
-                              "max_clamp_force_N": None}, REFERENCE)
+    errors = FRAME.relative_errors({"max_rotation_deg": 50.5, "static_rotation_deg": 40.0,
+                                    "max_clamp_force_N": None}, REFERENCE)
     assert errors["max_rotation"] == pytest.approx(0.01)
     assert errors["static_rotation"] == 0.0
     assert math.isnan(errors["peak_clamp_force"])
@@ -29,9 +30,9 @@ def test_errors_are_relative_to_the_reference_and_nan_where_missing():
 ])
 def test_the_engine_bar_is_absolute_on_rotations_and_relative_on_the_force(rotation, force,
                                                                            inside):
-    errors = relative_errors({"max_rotation_deg": rotation, "static_rotation_deg": 40.0,
-                              "max_clamp_force_N": force}, REFERENCE)
-    assert within_bar(errors, REFERENCE) is inside
+    errors = FRAME.relative_errors({"max_rotation_deg": rotation, "static_rotation_deg": 40.0,
+                                    "max_clamp_force_N": force}, REFERENCE)
+    assert FRAME.within_bar(errors, REFERENCE) is inside
 
 
 def test_every_line_asks_the_engine_for_what_its_method_takes():
@@ -73,6 +74,8 @@ def test_the_quick_study_writes_its_files_and_resumes(tmp_path, capsys):
 
 def test_a_span_frame_is_refused_with_the_formulations_it_takes(tmp_path, capsys):
     code, out, err = run_cli(capsys, "work-precision", "--quick", "--bundle", "quad",
-                             "--set", "model.formulation=span", "--out", str(tmp_path))
+                             "--set", "model.formulation=span", "--set", "spacer.model=frame",
+                             "--out", str(tmp_path))
     assert code == 2 and out == ""
-    assert "work-precision: the span formulation is not studied yet" in err
+    assert ("work-precision: the span-frame formulation is not studied yet; the study takes "
+            "lumped, lumped-frame, span") in err

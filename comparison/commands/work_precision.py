@@ -21,14 +21,20 @@ from comparison.commands.common import (add_execution_arguments, check_positive_
 from comparison.errors import EXIT_OK, ArgumentError
 from comparison.formulations import DEFAULT_FORMULATION, formulation_of
 from comparison.store import Store
-from comparison.studies.frame_work_precision import T_END_S as FRAME_T_END_S
 
-FRAME_FORMULATION = "lumped-frame"
-"""The frame model's formulation (docs/model.md §15), studied by its own work-precision."""
+LINE_STUDIES = {"lumped-frame": "comparison.studies.frame_work_precision:FRAME",
+                "span": "comparison.studies.span_work_precision:SPAN"}
+"""Formulation -> the design of its study by method lines (:mod:`comparison.studies.line_study`),
+as module:name, imported only when a scene of that formulation is studied.  The lumped bars
+model has the study of :mod:`comparison.studies.work_precision` (repeated timings, the RMS state
+error, implementation lines)."""
+
+LINE_STUDY_T_END_S = 5.0
+"""Default end time of the line studies' runs [s] (the designs' ``t_end``, checked by a test)."""
 
 DEFAULT_TIMEOUT_S = 20.0
 """Wall-clock limit per run [s] of the bars study (a point that hits it is re-run once on its
-own).  The frame study has none by default: its finest points take minutes by design."""
+own).  The line studies have none by default: their finest points take minutes by design."""
 BARS_T_END_S = 60.0
 """End time of the bars study's runs [s]."""
 
@@ -48,12 +54,12 @@ def register(sub) -> None:
     p.add_argument("--out", default="out", type=nonempty_path,
                    help="output directory (default: out)")
     p.add_argument("--t-end", type=float, default=None,
-                   help=f"end time of every run [s] (default {BARS_T_END_S:g}; the frame model: "
-                        f"{FRAME_T_END_S:g})")
+                   help=f"end time of every run [s] (default {BARS_T_END_S:g}; the frame and the "
+                        f"span model: {LINE_STUDY_T_END_S:g})")
     p.add_argument("--timings", type=int, default=3, help="N of 'min of N timed runs' (default 3)")
     p.add_argument("--timeout", type=float, default=None,
                    help=f"wall-clock limit per run [s] (default {DEFAULT_TIMEOUT_S:g}; the frame "
-                        "model: none); a point that hits it while it had under 80%% of a CPU "
+                        "and the span model: none); a point that hits it while it had under 80%% of a CPU "
                         "is re-run once on its own; a timeout is reported as such")
     add_execution_arguments(p)
     p.add_argument("--quick", action="store_true",
@@ -89,14 +95,15 @@ def main(args: argparse.Namespace) -> int:
     forms = {formulation_of(scene) for scene in scenes}
     for form in forms:
         # The bars study's converged reference and peak refinement are the lumped bars ODE's;
-        # the frame has a study of its own.
-        if form not in (DEFAULT_FORMULATION, FRAME_FORMULATION):
+        # the frame and the span have studies by method lines.
+        if form != DEFAULT_FORMULATION and form not in LINE_STUDIES:
             raise ArgumentError(f"work-precision: the {form} formulation is not studied yet; "
-                                "the study takes the lumped bars model and the lumped frame "
-                                "(model.formulation = lumped, spacer.model = bars or frame)")
+                                f"the study takes {', '.join([DEFAULT_FORMULATION, *LINE_STUDIES])}"
+                                " (the lumped bars model, the lumped frame, the bars span)")
     check_positive_flags(args, ("t_end", "timeout"))
-    if forms == {FRAME_FORMULATION}:  # every scene of a call shares its --set keys
-        return _frame_main(args, scenes)
+    (form,) = forms  # every scene of a call shares its --set keys, so its formulation
+    if form in LINE_STUDIES:
+        return _line_main(args, scenes, _design(LINE_STUDIES[form]))
     if args.timings < 1:
         raise ArgumentError(f"--timings = {args.timings}: must be >= 1")
     check_workers(args)
@@ -134,21 +141,27 @@ def main(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _frame_main(args: argparse.Namespace, scenes: list) -> int:
-    """The frame model's study (:mod:`comparison.studies.frame_work_precision`) per scene."""
+def _design(where: str):
+    import importlib
+
+    module, name = where.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _line_main(args: argparse.Namespace, scenes: list, design) -> int:
+    """A study by method lines (:mod:`comparison.studies.line_study`) per scene."""
     import dataclasses
 
     from comparison.output.document import render_markdown
-    from comparison.output.frame_work_precision_report import blocks, write_frame_work_precision
-    from comparison.studies.frame_work_precision import (LINES, quick_lines,
-                                                         run_frame_work_precision)
+    from comparison.output.line_study_report import blocks, write_line_study
+    from comparison.studies.line_study import run_line_study
 
     check_workers(args)
-    t_end = FRAME_T_END_S if args.t_end is None else args.t_end
+    t_end = design.t_end if args.t_end is None else args.t_end
     if args.quick:
         t_end = min(t_end, 1.0)
     check_t_end(t_end)
-    lines = quick_lines() if args.quick else LINES
+    lines = design.quick_lines if args.quick else design.lines
     if args.timeout is not None:  # every point under the limit, as in the bars study
         lines = tuple(dataclasses.replace(line, timeout=args.timeout) for line in lines)
     out = Path(args.out)
@@ -156,10 +169,10 @@ def _frame_main(args: argparse.Namespace, scenes: list) -> int:
     written = []
     with sweep_executor(args):
         for scene in scenes:
-            result = run_frame_work_precision(scene, Store(out / "store"), t_end=t_end,
-                                              lines=lines, workers=args.workers,
-                                              progress=False if args.no_progress else None)
-            written += write_frame_work_precision(result, out)
+            result = run_line_study(design, scene, Store(out / "store"), t_end=t_end,
+                                    lines=lines, workers=args.workers,
+                                    progress=False if args.no_progress else None)
+            written += write_line_study(result, out)
             print(render_markdown(blocks(result)))
     print("wrote " + ", ".join(str(w) for w in written))
     return EXIT_OK
