@@ -3,7 +3,8 @@
 A *formulation* is one model of the physics (docs/model.md): ``"lumped"`` is the lumped spacer
 model of §3-§7 (:func:`reference.lumping.lump`, metrics of §8), ``"span"`` the chains of
 §13 (:func:`reference.span_system.build_span`, the §8 metrics at the reporting station plus
-the §13 extras of :mod:`comparison.span_metrics`).  Each engine implements the
+the §13 extras of :mod:`comparison.span_metrics` and the clamp force of
+:mod:`comparison.span_bars_metrics`).  Each engine implements the
 formulations it supports with its own code (:mod:`comparison.engines`); the harness, store,
 sweep and commands see only the names and the functions registered here, so a further
 formulation is one :func:`register_formulation` call plus one implementation per engine.
@@ -24,11 +25,9 @@ from comparison.errors import EngineError
 from comparison.frame_metrics import (BARS_KEYS, FRAME_KEYS, bars_metrics,
                                       compact_frame_histories, frame_histories, frame_metrics)
 from comparison.histories import Histories, compact_histories, lumped_histories
-from comparison.jump_metrics import JUMP_KEYS, SPAN_LINK_KEYS, span_jump_metrics
-from comparison.metrics import METRIC_KEYS
 from comparison.span_frame_metrics import SPAN_FRAME_KEYS, span_frame_histories, span_frame_metrics
-from comparison.span_metrics import (SPAN_EXTRA_KEYS, compute_span_metrics, span_histories,
-                                     span_static_member_forces)
+from comparison.span_bars_metrics import SPAN_BARS_KEYS, span_bars_metrics
+from comparison.span_metrics import span_histories, span_static_member_forces
 from reference.frame_system import build_frame
 from reference.lumping import lump
 from reference.result import StaticResult, Trajectory
@@ -116,11 +115,6 @@ class Formulation:
         return dict(self.selects) or {"model.formulation": self.name}
 
 
-def _span_metrics(system, trajectory: Trajectory, static: StaticResult) -> dict:
-    return {**compute_span_metrics(system, trajectory, static.coordinates, static.forces),
-            **span_jump_metrics(system, trajectory)}
-
-
 def _span_section(system, q):
     # In the lumped model's frame: the nominal bundle plus the displacement from the iced
     # statics, so the span's 10-20 m of sag does not push the section off the nominal picture.
@@ -139,8 +133,7 @@ FORMULATIONS: dict[str, Formulation] = {
         "lumped", lump, bars_metrics, BARS_KEYS, lumped_histories, _lumped_section,
         _LUMPED_MEASURED_FROM),
     "span": Formulation(
-        "span", build_span, _span_metrics,
-        METRIC_KEYS + SPAN_EXTRA_KEYS + JUMP_KEYS + SPAN_LINK_KEYS, span_histories, _span_section,
+        "span", build_span, span_bars_metrics, SPAN_BARS_KEYS, span_histories, _span_section,
         {"max_vertical_amplitude_m": "the iced statics of the clamped nodes (the shed chain "
                                      "rises from there towards its bare sag)",
          "max_transverse_amplitude_m": "the iced statics of the clamped nodes"},
