@@ -59,7 +59,7 @@ RECORD_FORMAT = 1
 _CODE_DIRS = ("reference", "multibody")
 _CODE_FILES = ("comparison/engines.py", "comparison/formulations.py", "comparison/metrics.py",
                "comparison/histories.py", "comparison/store.py", "comparison/span_metrics.py",
-               "comparison/peaks.py")
+               "comparison/peaks.py", "comparison/span_bars_metrics.py")
 """Sources whose change changes results (numerics, metrics, record layout)."""
 
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
