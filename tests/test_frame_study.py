@@ -10,7 +10,9 @@ from types import SimpleNamespace
 import pytest
 
 from comparison.output.frame_report import SUMMARY_FILE, reproduction_section
-from comparison.studies.frame_adequacy import (Point, SpikeRow, spike_rows, spike_verdict,
+from comparison.api import simulate
+from comparison.studies.frame_adequacy import (FramePlan, Point, SpikeRow, coordinates,
+                                               grid_spike_rows, spike_rows, spike_verdict,
                                                sufficiency)
 
 from conftest import run_cli
@@ -19,9 +21,10 @@ SCENE = {"spacer.block_angle_deg": None, "spacer.critical_elongation": 0.01,
          "spacer.arm_length": 0.12}
 
 
-def _point(part, model, bundle, ice_mm, k=math.nan, psi=math.nan, scene=SCENE, **metrics):
+def _point(part, model, bundle, ice_mm, k=math.nan, psi=math.nan, scene=SCENE,
+           formulation="lumped", **metrics):
     record = SimpleNamespace(ok=True, metrics=metrics, status="success", scene=scene)
-    return Point(part, model, bundle, ice_mm, k, psi, record)
+    return Point(part, model, bundle, ice_mm, k, psi, record, formulation)
 
 
 def test_the_bars_suffice_within_2_degrees_and_5_percent_of_the_frame():
@@ -67,6 +70,38 @@ def test_the_spike_verdict_says_where_it_survives(rows, verdict):
     assert spike_verdict(rows, "triple").startswith("not evaluable")
 
 
+def test_each_formulation_judges_its_own_bars_against_its_own_frame():
+    # The same scene in both formulations: the lumped pair agrees, the span pair does not.
+    points = [_point("grid", "bars", "quad", 30.0, max_rotation_deg=50.0, max_clamp_force_N=100.0),
+              _point("grid", "frame", "quad", 30.0, max_rotation_deg=51.0, max_clamp_force_N=101.0),
+              _point("grid", "bars", "quad", 30.0, formulation="span", max_rotation_deg=40.0,
+                     max_clamp_force_N=200.0),
+              _point("grid", "frame", "quad", 30.0, formulation="span", max_rotation_deg=43.0,
+                     max_clamp_force_N=700.0, max_hinge_rotation_deg=5.0)]
+    assert sufficiency(points, "max_rotation_deg", "rotation").within == (("quad", 30.0),)
+    span = sufficiency(points, "max_rotation_deg", "rotation", formulation="span")
+    assert span.within == () and span.outside == (("quad", 30.0, pytest.approx(3.0)),)
+    force = sufficiency(points, "max_clamp_force_N", "force", formulation="span")
+    assert force.outside == (("quad", 30.0, pytest.approx(2.5)),)
+    (row,) = grid_spike_rows(points, "span")
+    assert row.ratio == pytest.approx(3.5) and row.reached_stop and row.ice_mm == 30.0
+    assert grid_spike_rows(points)[0].ratio == pytest.approx(1.01)
+    assert spike_verdict([row], counted="thicknesses").startswith(
+        "survives: where an arm reaches its stop (1 of 1 thicknesses) the peak clamp force is "
+        "3.50-3.50 times")
+
+
+def test_the_plan_runs_the_grid_per_formulation_and_the_hinge_sweep_lumped():
+    plan = FramePlan(bundles=("quad",), thicknesses_mm=(30.0,), sweep_bundles=("quad",),
+                     hinge_stiffnesses=(100.0,), block_angles_deg=(3.0,),
+                     formulations=("lumped", "span"))
+    assert [c[:4] for c in coordinates(plan)] == [
+        ("grid", "lumped", "bars", "quad"), ("grid", "lumped", "frame", "quad"),
+        ("grid", "span", "bars", "quad"), ("grid", "span", "frame", "quad"),
+        ("hinge", "lumped", "bars", "quad"), ("hinge", "lumped", "frame", "quad")]
+    assert FramePlan().formulations == ("lumped",)
+
+
 def test_spike_rows_take_the_bars_run_of_their_own_bundle():
     points = [_point("hinge", "bars", "quad", 30.0, max_clamp_force_N=3000.0),
               _point("hinge", "bars", "triple", 30.0, max_clamp_force_N=2000.0),
@@ -94,13 +129,15 @@ def test_the_frame_command_writes_everything_and_resumes(tmp_path, capsys):
         ("grid", "frame", "quad"), ("hinge", "bars", "quad"), ("hinge", "frame", "quad")]
     assert all(r["status"] == "success" for r in rows)
     summary = json.loads((tmp_path / SUMMARY_FILE).read_text())
-    assert [row[0] for row in summary["sufficiency"]] == ["max rotation", "static rotation",
-                                                          "peak clamp force"]
+    assert list(summary["formulations"]) == ["lumped"]
+    lumped = summary["formulations"]["lumped"]
+    assert [row[0] for row in lumped["sufficiency"]] == ["max rotation", "static rotation",
+                                                         "peak clamp force"]
     assert "claim 3b: bars not reproduced, frame not reproduced" in out
     # The report section quotes the summary's rows.
     section = reproduction_section(tmp_path)
     tables = [b for b in section if b[0] == "table"]
-    assert tables[0][2] == summary["sufficiency"]
+    assert tables[0][2] == lumped["sufficiency"]
 
     code, out, _ = run_cli(capsys, "frame", "--out", str(tmp_path), "--workers", "1", *TINY)
     assert code == 0 and out.startswith("6 points (0 runs computed, 6 from the store)")
@@ -118,8 +155,52 @@ def test_without_the_study_the_report_says_how_to_get_it(tmp_path):
     (["--block-angles", "x"], "--block-angles = 'x': must be numbers separated by commas"),
     (["--sweep-ice-mm", "0"], "--sweep-ice-mm = 0.0: must be a number in (0, 200] mm"),
     (["--t-end", "-1"], "--t-end = -1.0: must be a number > 0 [s]"),
+    (["--formulations", "lumped,exact"], "--formulations: 'exact' must be one of lumped, span"),
+    (["--span-segments", "5"], "--span-segments = 5: span.segments = 5: must be an even integer"),
 ])
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys, flags, message):
     code, out, err = run_cli(capsys, "frame", "--out", str(tmp_path), *flags)
     assert code == 2 and out == ""
     assert message in err and err.strip().count("\n") == 0
+
+
+SPAN_TINY = ["--bundles", "twin", "--thicknesses", "60", "--sweep-bundles", "none",
+             "--span-segments", "4", "--t-end", "0.3", "--no-progress", "--workers", "1"]
+
+
+def test_the_span_part_is_stored_apart_and_reports_the_single_runs(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "frame", "--out", str(tmp_path), "--formulations", "span",
+                             *SPAN_TINY)
+    assert code == 0, out + err
+    assert out.startswith("2 points (2 runs computed, 0 from the store)")
+    # The lumped runs of the same scenes are new work: a span record never stands in for one.
+    code, out, err = run_cli(capsys, "frame", "--out", str(tmp_path), "--formulations",
+                             "lumped,span", *SPAN_TINY)
+    assert code == 0, out + err
+    assert out.startswith("4 points (2 runs computed, 2 from the store)")
+    assert " span:\n" in out and " lumped:\n" in out
+    with open(tmp_path / "frame.csv") as f:
+        rows = {(r["formulation"], r["model"]): r for r in csv.DictReader(f)}
+    assert sorted(rows) == [("lumped", "bars"), ("lumped", "frame"), ("span", "bars"),
+                            ("span", "frame")]
+    # Independent route: each span row is what a single simulate of its scene measures.
+    for model in ("bars", "frame"):
+        run = simulate(bundle="twin", ice_mm=60, t_end=0.3, changes={
+            "model.formulation": "span", "span.segments": 4, "spacer.model": model})
+        for key in ("max_rotation_deg", "static_rotation_deg", "max_clamp_force_N"):
+            assert float(rows[("span", model)][key]) == pytest.approx(run.metrics[key],
+                                                                      rel=1e-5), (model, key)
+        assert float(rows[("span", model)]["max_clamp_force_N"]) != pytest.approx(
+            float(rows[("lumped", model)]["max_clamp_force_N"]), rel=1e-3)
+    summary = json.loads((tmp_path / SUMMARY_FILE).read_text())
+    assert list(summary["formulations"]) == ["lumped", "span"]
+    span = summary["formulations"]["span"]
+    ratio = (float(rows[("span", "frame")]["max_clamp_force_N"])
+             / float(rows[("span", "bars")]["max_clamp_force_N"]))
+    ((bundle, sentence),) = span["grid_spike"]
+    assert bundle == "twin" and f"{ratio:.2f}-{ratio:.2f} times" in sentence
+    markdown = (tmp_path / "frame.md").read_text()
+    assert "Span formulation (a frame at every spacer station)" in markdown
+    section = reproduction_section(tmp_path)
+    assert [b[2] for b in section if b[0] == "table" and b[1][0] == "metric"] == [
+        summary["formulations"]["lumped"]["sufficiency"], span["sufficiency"]]

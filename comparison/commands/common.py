@@ -411,6 +411,16 @@ def number_list(text: str, name: str, low: float, high: float) -> tuple[float, .
     return values
 
 
+def choice_list(text: str, what: str, choices) -> tuple[str, ...]:
+    """``--formulations lumped,span``: distinct names, each one of ``choices`` (``what``: the
+    flag's name in the messages)."""
+    values = _csv_list(text, what, str)
+    for v in values:
+        if v not in choices:
+            raise ArgumentError(f"--{what}: {v!r} must be one of {', '.join(choices)}")
+    return tuple(values)
+
+
 def bundle_list(text: str) -> list[str]:
     """``--bundles twin,quad``: distinct bundle names."""
     values = _csv_list(text, "bundles", str)

@@ -1,11 +1,13 @@
 """``spacer-xcheck frame``: where do the paper's bars suffice?  Bars against the frame with hinged arms.
 
-Runs the study of :mod:`comparison.studies.frame_adequacy` (docs/model.md §15) on the lumped
-formulation with the reference engine: every bundle and ice thickness of the paper with the bars
-and with the frame (default hinge), and a sweep of the frame's hinge over the published range
-(K_θ 1e2-1e4 N m/rad, block angle 3-10°) for the triple and the quad at 30 mm.  Says where the
-bars are within 2° / 5 % of the frame, whether the quad's impact spike survives a real hinge,
-and judges the paper's force claims under both spacer models.  Writes frame.csv, frame.png,
+Runs the study of :mod:`comparison.studies.frame_adequacy` (docs/model.md §15) with the reference
+engine: every bundle and ice thickness of the paper with the bars and with the frame (default
+hinge), in the lumped formulation and, with ``--formulations lumped,span``, in the span (a frame
+at every spacer station: 40-170 s of CPU per frame run), and a sweep of the frame's hinge over
+the published range (K_θ 1e2-1e4 N m/rad, block angle 3-10°) for the triple and the quad at
+30 mm (lumped).  Says per formulation where the bars are within 2° / 5 % of the frame and how
+their clamp forces compare, whether the quad's impact spike survives a real hinge, and judges
+the paper's force claims under both spacer models.  Writes frame.csv, frame.png,
 frame.md and frame.html into ``--out``.  Runs are stored under ``--store`` as they finish, so a
 rerun only does missing work; ``--scheduler ADDRESS`` runs them on a Dask cluster.  Exit 0 ok,
 3 a run failed or timed out, 2 bad input.
@@ -19,10 +21,11 @@ import sys
 from pathlib import Path
 
 from comparison.commands.common import (add_execution_arguments, add_output_arguments,
-                                        ArgumentError, bundle_list, check_workers, number_list,
-                                        study_store, sweep_executor, thickness_list)
+                                        ArgumentError, bundle_list, check_workers, choice_list,
+                                        number_list, study_store, sweep_executor, thickness_list)
 from comparison.errors import EXIT_OK, EXIT_SOLVER_FAILURE
-from comparison.studies.frame_adequacy import FramePlan
+from comparison.studies.frame_adequacy import FORMULATIONS, FramePlan, scene_of
+from reference.parameters import SceneError
 
 _DEFAULT = FramePlan()
 
@@ -51,6 +54,13 @@ def register(sub) -> None:
                    help="ψ_b of the sweep [deg], comma-separated (default 3,5,7,10)")
     p.add_argument("--t-end", type=float, default=None,
                    help="end time of every run [s] (default the engine's, 60 s)")
+    p.add_argument("--formulations", default=_joined(_DEFAULT.formulations),
+                   help="formulations of the grid, comma-separated, of lumped,span (default "
+                        "lumped; a span frame run costs 40-170 s of CPU; the hinge sweep stays "
+                        "lumped)")
+    p.add_argument("--span-segments", type=int, default=None,
+                   help="links per chain of the span runs (span.segments; default the "
+                        "scene's, 20)")
     add_execution_arguments(p)
     p.set_defaults(func=main)
 
@@ -74,6 +84,12 @@ def plan_from_args(args: argparse.Namespace) -> FramePlan:
     if not (math.isfinite(args.sweep_ice_mm) and 0 < args.sweep_ice_mm <= 200):
         raise ArgumentError(f"--sweep-ice-mm = {args.sweep_ice_mm!r}: must be a number in "
                             "(0, 200] mm")
+    formulations = choice_list(args.formulations, "formulations", FORMULATIONS)
+    if args.span_segments is not None:
+        try:
+            scene_of("twin", 10.0, "bars", formulation="span", span_segments=args.span_segments)
+        except SceneError as exc:
+            raise ArgumentError(f"--span-segments = {args.span_segments}: {exc}") from None
     return FramePlan(
         bundles=_spacer_bundles(args.bundles, "bundles"),
         thicknesses_mm=tuple(thickness_list(args.thicknesses)),
@@ -81,13 +97,13 @@ def plan_from_args(args: argparse.Namespace) -> FramePlan:
         sweep_ice_mm=args.sweep_ice_mm,
         hinge_stiffnesses=number_list(args.hinge_stiffnesses, "hinge-stiffnesses", 1.0, 1e6),
         block_angles_deg=number_list(args.block_angles, "block-angles", 0.05, 60.0),
-        t_end=args.t_end)
+        t_end=args.t_end, formulations=formulations, span_segments=args.span_segments)
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the study, write its files, print the verdicts; exit 0 or 3."""
     from comparison.output.frame_report import write_frame
-    from comparison.studies.frame_adequacy import run_frame_study, spike_verdict
+    from comparison.studies.frame_adequacy import grid_spike_rows, run_frame_study, spike_verdict
 
     plan = plan_from_args(args)
     check_workers(args)
@@ -99,17 +115,26 @@ def main(args: argparse.Namespace) -> int:
     written = write_frame(result, out)
     print(f"{len(result.points)} points ({result.n_run} runs computed, {result.n_cached} from "
           f"the store) in {result.wall_time_s:.1f} s; wrote " + ", ".join(p.name for p in written))
-    for s in result.suffices:
-        bar = f"{s.tolerance:g} deg" if "rotation" in s.metric else f"{100 * s.tolerance:g} %"
-        print(f"  {s.metric}: the bars within {bar} of the frame at {len(s.within)} of "
-              f"{s.total} scenes")
+    for formulation in plan.formulations:
+        print(f" {formulation}:")
+        for s in result.suffices[formulation]:
+            bar = f"{s.tolerance:g} deg" if "rotation" in s.metric else f"{100 * s.tolerance:g} %"
+            print(f"  {s.metric}: the bars within {bar} of the frame at {len(s.within)} of "
+                  f"{s.total} scenes")
+        grid = grid_spike_rows(result.points, formulation)
+        for b in plan.bundles:
+            if any(r.bundle == b for r in grid):
+                print(f"  {b}, clamp force on the grid: {spike_verdict(grid, b, 'thicknesses')}")
+        claims = result.claims[formulation]
+        for number, judged in claims["frame"].items():
+            bars = claims["bars"].get(number)
+            print(f"  claim {number}: bars {bars.verdict if bars else '—'}, frame "
+                  f"{judged.verdict}")
     for b in plan.sweep_bundles:
-        print(f"  {b} {plan.sweep_ice_mm:g} mm, impact spike: {spike_verdict(result.spike, b)}")
-    for number, judged in result.claims.get("frame", {}).items():
-        bars = result.claims.get("bars", {}).get(number)
-        print(f"  claim {number}: bars {bars.verdict if bars else '—'}, frame {judged.verdict}")
+        print(f"  {b} {plan.sweep_ice_mm:g} mm (lumped), impact spike over the hinges: "
+              f"{spike_verdict(result.spike, b)}")
     for p in result.failed:
         first = p.record.message.splitlines()[0] if p.record.message else ""
-        sys.stderr.write(f"spacer-xcheck frame: {p.model} {p.bundle} {p.ice_mm:g} mm "
-                         f"{p.record.status}: {first}\n")
+        sys.stderr.write(f"spacer-xcheck frame: {p.formulation} {p.model} {p.bundle} "
+                         f"{p.ice_mm:g} mm {p.record.status}: {first}\n")
     return EXIT_SOLVER_FAILURE if result.failed else EXIT_OK
