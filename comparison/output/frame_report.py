@@ -99,7 +99,7 @@ def _grid_panels(result: FrameResult, formulation: str, ratio_ax, rotation_ax, p
     rotation_ax.legend(loc="lower left")
     rotation_ax.grid(alpha=0.3)
     for ax in (ratio_ax, rotation_ax):
-        ax.set_title(formulation, fontsize=10)
+        ax.set_title(f"{formulation} formulation", fontsize=10)
 
 
 def plot(result: FrameResult, path: Path) -> None:
@@ -116,9 +116,13 @@ def plot(result: FrameResult, path: Path) -> None:
     formulations = result.plan.formulations
     rows = len(formulations) + math.ceil(len(sweep) / 2)   # two sweep panels a row
     fig = plt.figure(figsize=(11, 4.0 * rows + 0.2))
+    first: tuple = (None, None)
     for k, formulation in enumerate(formulations):
-        _grid_panels(result, formulation, fig.add_subplot(rows, 2, 2 * k + 1),
-                     fig.add_subplot(rows, 2, 2 * k + 2), plain, sparse)
+        # One y scale down each column, so the rows compare the formulations at a glance.
+        ratio_ax = fig.add_subplot(rows, 2, 2 * k + 1, sharey=first[0])
+        rotation_ax = fig.add_subplot(rows, 2, 2 * k + 2, sharey=first[1])
+        first = first if k else (ratio_ax, rotation_ax)
+        _grid_panels(result, formulation, ratio_ax, rotation_ax, plain, sparse)
     cmap = plt.get_cmap("viridis")
     angles = result.plan.block_angles_deg
     for k, bundle in enumerate(sweep):

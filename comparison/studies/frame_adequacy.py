@@ -278,7 +278,8 @@ def grid_spike_rows(points: Sequence[Point], formulation: str = "lumped") -> tup
 
 def spike_verdict(rows: Sequence[SpikeRow], bundle: str = "quad", counted: str = "hinges") -> str:
     """Does the bundle's impact spike survive a real hinge?  The sentence with its numbers
-    (``counted``: what the rows are, "hinges" of the sweep or "thicknesses" of the grid)."""
+    (``counted``: what the rows are, "hinges" of the sweep or "thicknesses" of the grid, where
+    a mixed answer depends on the ice)."""
     mine = [r for r in rows if r.bundle == bundle]
     if not mine:
         return f"not evaluable: no frame run of the {bundle}"
@@ -297,7 +298,8 @@ def spike_verdict(rows: Sequence[SpikeRow], bundle: str = "quad", counted: str =
     survives = ("survives" if all(r.ratio >= 1.0 for r in mine) else
                 "does not survive" if all(r.ratio < 1.0 for r in mine) else
                 "survives only where the arm blocks" if all(r.ratio >= 1.0 for r in blocked)
-                and all(r.ratio < 1.0 for r in held) else "depends on the hinge")
+                and all(r.ratio < 1.0 for r in held) else
+                "depends on the hinge" if counted == "hinges" else "depends on the ice")
     return f"{survives}: " + "; ".join(parts)
 
 
