@@ -3,7 +3,7 @@
 Runs the study of :mod:`comparison.studies.frame_adequacy` (docs/model.md §15) with the reference
 engine: every bundle and ice thickness of the paper with the bars and with the frame (default
 hinge), in the lumped formulation and, with ``--formulations lumped,span``, in the span (a frame
-at every spacer station: 40-170 s of CPU per frame run), and a sweep of the frame's hinge over
+at every spacer station: about a minute of CPU per frame run), and a sweep of the frame's hinge over
 the published range (K_θ 1e2-1e4 N m/rad, block angle 3-10°) for the triple and the quad at
 30 mm (lumped).  Says per formulation where the bars are within 2° / 5 % of the frame and how
 their clamp forces compare, whether the quad's impact spike survives a real hinge, and judges
@@ -56,7 +56,7 @@ def register(sub) -> None:
                    help="end time of every run [s] (default the engine's, 60 s)")
     p.add_argument("--formulations", default=_joined(_DEFAULT.formulations),
                    help="formulations of the grid, comma-separated, of lumped,span (default "
-                        "lumped; a span frame run costs 40-170 s of CPU; the hinge sweep stays "
+                        "lumped; a span frame run costs about a minute of CPU; the hinge sweep stays "
                         "lumped)")
     p.add_argument("--span-segments", type=int, default=None,
                    help="links per chain of the span runs (span.segments; default the "

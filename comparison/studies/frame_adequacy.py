@@ -14,10 +14,10 @@ Two parts, with the reference engine at its default method of each formulation a
 * **the grid**: every bundle at every ice thickness of the paper, bars and frame (the default
   hinge of §15: K_θ 1000 N m/rad, ψ_b = Δl_0/a = 4.77°), in each formulation of the plan: the
   lumped one (the default) and the span (§13, a frame at every spacer station, §15.4 of
-  docs/model.md), which costs 40-170 s of CPU per frame run against a few seconds lumped;
+  docs/model.md), whose frame runs take about a minute of CPU each (10 s runs; lumped, seconds);
 * **the hinge sweep**: the triple and the quad at 30 mm, frame, over the published range of
   hinges (K_θ 1e2-1e4 N m/rad, block angle 3-10°), one hinge per run, the rest of §15 at
-  default; lumped only (20 hinges per bundle in the span would cost an hour of CPU or more).
+  default; lumped only (the 40 hinges in the span would cost most of an hour of CPU).
 
 The bars *suffice* for a metric where they are within :data:`comparison.agreement.
 ADEQUACY_TOLERANCES` of the frame (2° on a rotation, 5 % on a force): the same bar as the
@@ -82,7 +82,7 @@ class FramePlan:
         End time [s]; None: the engine's default (60 s, reproduce's runs).
     formulations : tuple of str
         Formulations of the grid, of :data:`FORMULATIONS` (default the lumped one only: a span
-        grid is an hour of CPU and more).
+        grid costs minutes of CPU per scene).
     span_segments : int or None
         Links per chain of the span runs (``span.segments``); None: the scene's default (20).
     """
