@@ -3,10 +3,11 @@ arms (§15), on the paper's grid and over the published range of hinges.
 
 ::
 
-    from comparison.studies.frame_adequacy import FramePlan, run_frame_study
-    result = run_frame_study(FramePlan(), Store("out/store"))
-    result.suffices             # per judged metric: where the bars are within the bar of the frame
-    result.spike                # the quad's peak clamp force, frame over bars, per hinge
+    from comparison.studies.frame_adequacy import FramePlan, grid_spike_rows, run_frame_study
+    result = run_frame_study(FramePlan(formulations=("lumped", "span")), Store("out/store"))
+    result.suffices["span"]     # per judged metric: where the bars are within the bar of the frame
+    grid_spike_rows(result.points, "span")   # the frame's peak clamp force over the bars', per scene
+    result.spike                # the quad's peak clamp force, frame over bars, per hinge (lumped)
 
 Two parts, with the reference engine at its default method of each formulation and end time
 (the lumped bars runs are ``reproduce``'s own, so a shared store serves them):
