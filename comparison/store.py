@@ -59,8 +59,18 @@ RECORD_FORMAT = 1
 _CODE_DIRS = ("reference", "multibody")
 _CODE_FILES = ("comparison/engines.py", "comparison/formulations.py", "comparison/metrics.py",
                "comparison/histories.py", "comparison/store.py", "comparison/span_metrics.py",
-               "comparison/peaks.py", "comparison/span_bars_metrics.py")
-"""Sources whose change changes results (numerics, metrics, record layout)."""
+               "comparison/peaks.py", "comparison/span_bars_metrics.py",
+               "comparison/frame_metrics.py", "comparison/span_frame_metrics.py",
+               "comparison/jump_metrics.py")
+"""Sources whose change changes results (numerics, metrics, record layout): every comparison
+module a run's record is made with (a test holds this list to what the engines, formulations
+and store import) besides the ones in :data:`NO_RESULT_MODULES`."""
+
+NO_RESULT_MODULES = ("comparison/__init__.py", "comparison/errors.py", "comparison/bounds.py",
+                     "comparison/files.py")
+"""Comparison modules a run imports that change no number in its record: the package's lazy
+API, the error types, the input bounds (which refuse, never change, a value) and atomic file
+writes and digests (a change in a digest changes every key, so no stale record is found)."""
 
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 """Fixed member timestamp, so equal arrays give equal npz bytes."""

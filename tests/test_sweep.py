@@ -191,3 +191,21 @@ def test_a_record_from_other_code_is_an_error_and_not_stored(tmp_path):
     assert [r.status for r in result.records] == ["error", "error"]
     assert "worker ran code 0.0.0+stale" in result.records[0].message
     assert list(store.keys()) == []
+
+
+def test_the_code_version_covers_every_module_a_record_is_made_with():
+    # A fresh interpreter (the suite's has every module loaded): what the engines, formulations
+    # and store import is what makes a record, so each such file must be hashed into the code
+    # version or declared free of results; otherwise a changed metric reuses stale records.
+    import subprocess
+    import sys
+    loaded = subprocess.run(
+        [sys.executable, "-c", "import sys, comparison.engines, comparison.formulations, "
+         "comparison.store; print('\\n'.join(m.__file__ for n, m in sys.modules.items() "
+         "if n.startswith('comparison') and getattr(m, '__file__', None)))"],
+        capture_output=True, text=True, check=True).stdout.split()
+    root = Path(store_mod.__file__).resolve().parent.parent
+    names = {Path(f).resolve().relative_to(root).as_posix() for f in loaded}
+    assert "comparison/frame_metrics.py" in names                  # the check sees the modules
+    missing = names - set(store_mod._CODE_FILES) - set(store_mod.NO_RESULT_MODULES)
+    assert not missing, f"not in store._CODE_FILES: {sorted(missing)}"
