@@ -60,6 +60,8 @@ def _row(force, stop, bundle="quad"):
 @pytest.mark.parametrize("rows, verdict", [
     ([_row(3000, True), _row(800, False)], "survives only where the arm blocks"),
     ([_row(3000, True), _row(1200, False)], "survives:"),
+    ([_row(3000, True), _row(960, False)], "survives:"),       # 4 % below: inside the 5 % bar
+    ([_row(3000, True), _row(940, False)], "survives only where the arm blocks"),
     ([_row(900, True), _row(800, False)], "does not survive"),
     ([_row(900, True), _row(1800, False)], "depends on the hinge"),
 ])
@@ -88,7 +90,7 @@ def test_each_formulation_judges_its_own_bars_against_its_own_frame():
     assert grid_spike_rows(points)[0].ratio == pytest.approx(1.01)
     assert spike_verdict([row], counted="thicknesses").startswith(
         "survives: where an arm reaches its stop (1 of 1 thicknesses) the peak clamp force is "
-        "3.50-3.50 times")
+        "3.50 times the bars'")
 
 
 def test_the_plan_runs_the_grid_per_formulation_and_the_hinge_sweep_lumped():
@@ -198,7 +200,7 @@ def test_the_span_part_is_stored_apart_and_reports_the_single_runs(tmp_path, cap
     ratio = (float(rows[("span", "frame")]["max_clamp_force_N"])
              / float(rows[("span", "bars")]["max_clamp_force_N"]))
     ((bundle, sentence),) = span["grid_spike"]
-    assert bundle == "twin" and f"{ratio:.2f}-{ratio:.2f} times" in sentence
+    assert bundle == "twin" and f"it is {ratio:.2f} times" in sentence
     markdown = (tmp_path / "frame.md").read_text()
     assert "Span formulation (a frame at every spacer station)" in markdown
     section = reproduction_section(tmp_path)

@@ -280,7 +280,8 @@ def grid_spike_rows(points: Sequence[Point], formulation: str = "lumped") -> tup
 def spike_verdict(rows: Sequence[SpikeRow], bundle: str = "quad", counted: str = "hinges") -> str:
     """Does the bundle's impact spike survive a real hinge?  The sentence with its numbers
     (``counted``: what the rows are, "hinges" of the sweep or "thicknesses" of the grid, where
-    a mixed answer depends on the ice)."""
+    a mixed answer depends on the ice).  A run keeps the spike where its peak clamp force is at
+    least 1 − 5 % of the bars' (the study's force bar)."""
     mine = [r for r in rows if r.bundle == bundle]
     if not mine:
         return f"not evaluable: no frame run of the {bundle}"
@@ -288,7 +289,11 @@ def spike_verdict(rows: Sequence[SpikeRow], bundle: str = "quad", counted: str =
     held = [r for r in mine if not r.reached_stop]
 
     def span(rs):
-        return f"{min(r.ratio for r in rs):.2f}-{max(r.ratio for r in rs):.2f}"
+        low, high = f"{min(r.ratio for r in rs):.2f}", f"{max(r.ratio for r in rs):.2f}"
+        return low if low == high else f"{low}-{high}"
+    # The spike survives where the frame's peak is not below the bars' by more than the force
+    # bar of the study (5 %): 0.99 times is the same peak, not a softened one.
+    kept = 1.0 - ADEQUACY_TOLERANCES.force_rel
     parts = []
     if blocked:
         parts.append(f"where an arm reaches its stop ({len(blocked)} of {len(mine)} {counted}) the "
@@ -296,10 +301,10 @@ def spike_verdict(rows: Sequence[SpikeRow], bundle: str = "quad", counted: str =
     if held:
         parts.append(f"where the hinge holds ({len(held)} of {len(mine)}) it is {span(held)} "
                      f"times")
-    survives = ("survives" if all(r.ratio >= 1.0 for r in mine) else
-                "does not survive" if all(r.ratio < 1.0 for r in mine) else
-                "survives only where the arm blocks" if all(r.ratio >= 1.0 for r in blocked)
-                and all(r.ratio < 1.0 for r in held) else
+    survives = ("survives" if all(r.ratio >= kept for r in mine) else
+                "does not survive" if all(r.ratio < kept for r in mine) else
+                "survives only where the arm blocks" if all(r.ratio >= kept for r in blocked)
+                and all(r.ratio < kept for r in held) else
                 "depends on the hinge" if counted == "hinges" else "depends on the ice")
     return f"{survives}: " + "; ".join(parts)
 
