@@ -251,7 +251,8 @@ _MULTIBODY_FRAME_SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "opt
 # The span with frames (docs/model.md §13, §15): the span's methods on finite-difference
 # Jacobians in the reference (no "jac": no analytic one is written), the frame's in Exudyn.
 _REFERENCE_SPAN_FRAME_SETTINGS = ("rtol", "atol", "t_end", "timeout", "max_step")
-_MULTIBODY_SPAN_FRAME_SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "options")
+_MULTIBODY_SPAN_FRAME_SETTINGS = ("step", "fine_step", "strike_step", "t_end", "timeout", "uf",
+                                  "options")
 _JOINTS_NOTE = ("Exudyn's explicit integrators cannot solve the frame's joint constraints "
                 "(docs/model.md §15)")
 

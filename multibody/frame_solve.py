@@ -214,15 +214,21 @@ class _QuietStop:
 
 def _run_piece(model: FrameModel, ss, t0: float, t1: float, h: float, timeout: float | None,
                stop: _QuietStop | None = None):
-    """One SolveDynamic call over [t0, t1] at step h (ended early by ``stop``), its end state
-    made the next start.
+    """:func:`run_piece` on the frame model, with the piece's sensor data."""
+    return (*run_piece(model.mbs, ss, t0, t1, h, timeout, stop), _stored(model))
+
+
+def run_piece(mbs, ss, t0: float, t1: float, h: float, timeout: float | None, stop=None):
+    """One SolveDynamic call over [t0, t1] at step h (ended early when the post-step function
+    ``stop`` returns False), its end state made the next start; the sensors record this piece
+    only (``solution.sensors.append`` off), so a caller can keep or drop it.
 
     Returns
     -------
     tuple
-        (status or None, message, stats, wall [s], the piece's sensor data).
+        (status or None, message, stats, wall [s]).
     """
-    mbs, ti = model.mbs, ss.timeIntegration
+    ti = ss.timeIntegration
     mbs.SetPostStepUserFunction(stop if stop is not None else 0)
     ti.startTime, ti.endTime = t0, t1
     ti.numberOfSteps = max(1, int(round((t1 - t0) / h)))
@@ -256,7 +262,7 @@ def _run_piece(model: FrameModel, ss, t0: float, t1: float, h: float, timeout: f
     sd = mbs.systemData
     sd.SetSystemState(sd.GetSystemState(exu.ConfigurationType.Current),
                       configuration=exu.ConfigurationType.Initial)
-    return status, message, stats, wall, _stored(model)
+    return status, message, stats, wall
 
 
 def _integrate(model: FrameModel, ss, system: FrameSystem, fine_end: float, t_end: float,

@@ -52,5 +52,8 @@ SETTINGS = (
     Setting("fine_step", float, "step of the fine phases [s] (frame model: the impact phase "
                                 "and on while an arm strikes its stop or rings; 'step' "
                                 "between them)"),
+    Setting("strike_step", float, "step of the strike windows [s] (span with frames: the few "
+                                  "steps around an arm meeting or leaving its stop; must "
+                                  "divide fine_step)"),
 )
 """The keywords :func:`multibody.solve.solve` accepts besides the method."""

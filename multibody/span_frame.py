@@ -42,18 +42,28 @@ from reference.result import MethodError, StaticResult, StaticSolveError, Trajec
 from reference.span_frame_system import CONTACT_SAMPLE_S, SpanFrameSystem
 
 from multibody.frame_build import FrameItems, add_frame, frame_sensors, pin_frame
-from multibody.frame_solve import DEFAULT_FINE_STEP, DEFAULT_STEP, solve_static_twice
+from multibody.frame_solve import DEFAULT_FINE_STEP, DEFAULT_STEP, run_piece, solve_static_twice
 from multibody.methods import JOINT_METHODS, USER_FUNCTIONS
 from multibody.settings import quiet
-from multibody.solve import apply_options, final_status, run_phases
+from multibody.solve import apply_options, final_status
 from multibody.span_build import SpanModel, build_span
 from multibody.span_solve import sensor_histories, span_dynamic_settings, span_static_settings
+from multibody import strike_watch
+from multibody.strike_watch import (STRIKE_MARGIN_STEPS, ContactWatch, StrikeWatch,
+                                    hinge_coordinates, strike_window)
 
 NEWTON_TOLERANCE_N = 1e-5
 """Newton's absolute residual tolerance of the dynamic solve [N]: above the round-off of the
 chains' link forces (~1e4 N), below anything a history shows."""
 
-SETTINGS = ("step", "fine_step", "t_end", "timeout", "uf", "options")
+DEFAULT_STRIKE_STEP = 5e-6
+"""Step of the strike windows [s] (:mod:`multibody.strike_watch`): the few steps around an arm
+meeting or leaving its stop."""
+
+SAME_INSTANT_S = 1e-9
+"""Sample times closer than this are one instant [s] (far below any step)."""
+
+SETTINGS = ("step", "fine_step", "strike_step", "t_end", "timeout", "uf", "options")
 """What :func:`solve_span_frame` takes beyond the method."""
 
 
@@ -141,13 +151,11 @@ def _start_from(model: SpanFrameModel, ode2: np.ndarray) -> None:
     sd.SetODE2Coordinates_t(np.zeros_like(ode2), configuration=initial)
 
 
-def _frame_histories(model: SpanFrameModel, n_t: int) -> tuple[np.ndarray, dict]:
-    """Clamp forces (n_t, S n) and the frame extras from the frames' sensors."""
-    mbs = model.mbs
-
+def _frame_histories(model: SpanFrameModel, n_t: int, read) -> tuple[np.ndarray, dict]:
+    """Clamp forces (n_t, S n) and the frame extras from the frames' sensors (``read(sensor)``:
+    its data)."""
     def stored(name):
-        return [[np.asarray(mbs.GetSensorStoredData(x)) for x in station[name]]
-                for station in model.sensors]
+        return [[np.asarray(read(x)) for x in station[name]] for station in model.sensors]
     clamp, hinge, arm, frame = stored("clamp"), stored("hinge"), stored("arm"), stored("frame")
     times = frame[0][0][:, 0]
     keep = np.concatenate([[True], np.diff(times) > 0.0]) if len(times) else np.zeros(0, bool)
@@ -186,9 +194,120 @@ def _phases(system: SpanFrameSystem, t_end: float, fine_step: float, step: float
     return [p[:3] for p in spans], {p[0]: p[3] for p in spans}
 
 
+def check_strike_step(strike_step: float, fine_step: float) -> float:
+    """``strike_step`` [s] if positive, at most ``fine_step`` and dividing it into a whole
+    number of steps (so a strike window keeps the sensors' grid), else MethodError."""
+    value = check_positive("strike_step", strike_step, unit="s", error=MethodError)
+    ratio = fine_step / value
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+        raise MethodError(f"strike_step = {value:g} s: must divide fine_step = {fine_step:g} s "
+                          f"into a whole number of steps (fine_step / strike_step = {ratio:.6g})")
+    return value
+
+
+class _Record:
+    """The sensor data of the accepted solves, joined per sensor.
+
+    A solve records its start again, at a time Exudyn sums differently from the previous
+    solve's end (1e-15 s apart): rows within :data:`SAME_INSTANT_S` of the last kept row are
+    that row again and are dropped.
+    """
+
+    def __init__(self, mbs) -> None:
+        self.mbs = mbs
+        self.parts: list[list[np.ndarray]] = [[] for _ in range(mbs.systemData.NumberOfSensors())]
+        self.last = -np.inf
+
+    def add(self, until: float = np.inf) -> None:
+        """Keep the last solve's rows after the last kept one, up to ``until`` [s]."""
+        for k, part in enumerate(self.parts):
+            data = np.asarray(self.mbs.GetSensorStoredData(k))
+            if len(data):
+                data = data[(data[:, 0] > self.last + SAME_INSTANT_S) & (data[:, 0] <= until)]
+            part.append(data)
+        kept = self.parts[0][-1] if self.parts else np.zeros((0, 1))
+        if len(kept):
+            self.last = float(kept[-1, 0])
+
+    def read(self, sensor) -> np.ndarray:
+        part = self.parts[int(sensor)]
+        return np.concatenate(part) if part else np.zeros((0, 1))
+
+
+def _integrate(model: SpanFrameModel, ss, phases, periods: dict, h_watched: float,
+               h_strike: float, timeout: float | None, before_phase):
+    """Each phase in one solve at its step, but every step across a kink of a hinge law redone
+    at ``h_strike`` (:mod:`multibody.strike_watch`).
+
+    A :class:`multibody.strike_watch.StrikeWatch` stops the solve at the first step across a
+    kink; the rows up to the window's start (the latest kept grid state at least
+    :data:`multibody.strike_watch.STRIKE_MARGIN_STEPS` steps before it) are kept, that state
+    restored, the window run at ``h_strike`` with the phase's sample grid (every step of the
+    phase where it samples every step), and the phase goes on from the window's end.
+
+    Returns
+    -------
+    tuple
+        (status or None, message, stats, wall [s], the :class:`_Record`, the windows
+        (start, end) [s]).
+    """
+    mbs, sensors = model.mbs, ss.solution.sensors
+    sd, initial = mbs.systemData, exu.ConfigurationType.Initial
+    where = hinge_coordinates(mbs, model.frames)
+    block = model.system.block_angle
+    record, windows = _Record(mbs), []
+    totals = {"steps": 0, "rejected_steps": 0, "newton_iterations": 0, "jacobians": 0,
+              "strike_steps": 0}
+    status, message, wall = None, "", 0.0
+
+    def run(t0, t1, h, stop=None):
+        nonlocal wall
+        left = None if timeout is None else max(timeout - wall, 1e-9)
+        result = run_piece(mbs, ss, t0, t1, h, left, stop)
+        wall += result[3]
+        for key, value in result[2].items():
+            totals[key] += value
+        return result[:2]
+
+    for k, (t0, t1, h) in enumerate(phases):
+        if k > 0:
+            before_phase(t0)
+        grid = periods[t0] if periods[t0] > 0.0 else h
+        t = t0
+        while status is None and t < t1 - 0.5 * h:
+            sensors.writePeriod = periods[t0]
+            margin = STRIKE_MARGIN_STEPS * h
+            # Only the fine phases (the impact phase) are watched: after it the arms rest on
+            # their stops or swing clear of them, at the coarse step.
+            watch = (StrikeWatch(mbs, where, block, t, h, grid, keep_s=margin)
+                     if h <= h_watched else None)
+            status, message = run(t, t1, h, watch)
+            if status is not None or watch is None or watch.crossing is None:
+                record.add()
+                t = t1
+                continue
+            w0, w1 = strike_window(*watch.crossing, [s for s, _ in watch.states], grid, t, t1,
+                                   margin)
+            record.add(until=w0 + 0.5 * h)
+            sd.SetSystemState(dict(watch.states)[w0], configuration=initial)
+            sensors.writePeriod = grid
+            steps_before = totals["steps"]
+            contact = ContactWatch(mbs, where, block, w0, h_strike, grid, w1, strike_watch.STRIKE_SETTLE_S)
+            status, message = run(w0, t1, h_strike, contact)
+            t = t1 if contact.end is None else contact.end
+            windows.append((w0, t))
+            totals["strike_steps"] += totals["steps"] - steps_before
+            record.add()
+        if status is not None:
+            break
+    return status, message, totals, wall, record, windows
+
+
+
 def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", *,
                      step: float | None = None, fine_step: float | None = None,
-                     t_end: float = 60.0, timeout: float | None = None, uf: str = "symbolic",
+                     strike_step: float | None = None, t_end: float = 60.0,
+                     timeout: float | None = None, uf: str = "symbolic",
                      options: Mapping[str, Any] | None = None) -> Trajectory:
     """Integrate the Exudyn span with frames from its release.
 
@@ -200,6 +319,10 @@ def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", 
         Steps after and inside the impact phase (:data:`reference.frame_system.IMPACT_PHASE_S`)
         [s]; defaults the lumped frame's (:data:`multibody.frame_solve.DEFAULT_STEP`,
         ``DEFAULT_FINE_STEP``).
+    strike_step : float, optional
+        Step of the strike windows, the few steps around an arm meeting or leaving its stop
+        (:func:`_integrate`) [s] (default :data:`DEFAULT_STRIKE_STEP`); at most ``fine_step``,
+        which it must divide into a whole number of steps (the windows keep the sample grid).
     t_end : float
         End time [s].
     timeout : float, optional
@@ -213,7 +336,9 @@ def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", 
     Trajectory
         The span's layout (module docstring); extras ``hinge_rotation_deg``,
         ``hinge_torque_Nm`` (n_t, S n), ``frame_rotation_deg`` (n_t, S), the span's link and
-        support histories, and ``final_ode2`` for the static solve after the run.
+        support histories, ``final_ode2`` for the static solve after the run and
+        ``strike_windows_s`` (k, 2), the strike windows' (start, end) [s]; ``stats`` also
+        ``strike_windows`` (k) and ``strike_steps`` (the steps taken in them).
     """
     check_choice("multibody method in the frame model", method, JOINT_METHODS, error=MethodError)
     uf = check_choice("uf", uf, USER_FUNCTIONS, error=MethodError)
@@ -221,6 +346,8 @@ def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", 
     h = check_positive("step", DEFAULT_STEP if step is None else step, unit="s", error=MethodError)
     h_fine = check_positive("fine_step", DEFAULT_FINE_STEP if fine_step is None else fine_step,
                             unit="s", error=MethodError)
+    h_strike = check_strike_step(DEFAULT_STRIKE_STEP if strike_step is None else strike_step,
+                                 h_fine)
     if timeout is not None:
         timeout = check_positive("timeout", timeout, unit="s", error=MethodError)
     options = dict(options or {})
@@ -236,27 +363,28 @@ def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", 
     ss.timeIntegration.newton.useModifiedNewton = False
     apply_options(ss.timeIntegration, options)
     phases, periods = _phases(system, t_end, h_fine, h)
-    sensors = ss.solution.sensors
 
     def before_phase(t: float) -> None:
         model.chains.set_node_values(*system.chains.node_values_at(t))
-        sensors.writePeriod = periods[t]
-    sensors.writePeriod = periods[0.0]
-    status, message, stats, wall = run_phases(model, ss, phases, timeout, guard=False,
-                                              before_phase=before_phase)
-    times, coords, vels, _, extras = sensor_histories(model.chains)
-    forces, frame_extras = _frame_histories(model, len(times))
+    status, message, stats, wall, record, windows = _integrate(
+        model, ss, phases, periods, h_fine, h_strike, timeout, before_phase)
+    read = record.read
+    times, coords, vels, _, extras = sensor_histories(model.chains, read)
+    forces, frame_extras = _frame_histories(model, len(times), read)
     extras.update(frame_extras)
     extras["final_ode2"] = np.asarray(model.mbs.systemData.GetODE2Coordinates(), dtype=float)
+    extras["strike_windows_s"] = np.array(windows, dtype=float).reshape(-1, 2)
     status, message = final_status(status, message, times, coords, forces, t_end,
                                    "clamp force")
     settings: dict[str, Any] = {"uf": uf, "t_end": t_end, "step": h, "fine_step": h_fine,
+                                "strike_step": h_strike,
                                 "impact_phase_end": min(IMPACT_PHASE_S, t_end)}
     if options:
         settings["options"] = options
     if timeout is not None:
         settings["timeout"] = timeout
-    stats = {**solver_stats(**stats), "build_s": build_s, "samples": int(len(times))}
+    strikes = {"strike_windows": len(windows), "strike_steps": stats.pop("strike_steps")}
+    stats = {**solver_stats(**stats), **strikes, "build_s": build_s, "samples": int(len(times))}
     return Trajectory(engine="multibody", method=method, settings=settings, times=times,
                       coordinates=coords, velocities=vels, member_forces=forces, status=status,
                       message=message, stats=stats, wall_time_s=wall, extras=extras)

@@ -158,18 +158,21 @@ def span_dynamic_settings(method: str, kind: str, rtol: float, atol: float,
     return ss
 
 
-def _stored(mbs, sensors: np.ndarray) -> list[np.ndarray]:
-    return [np.asarray(mbs.GetSensorStoredData(s)) for s in sensors.reshape(-1)]
+def sensor_histories(model: SpanModel, stored=None):
+    """Sensor data -> times, q, v, member forces, extras (boundary duplicates removed).
 
+    ``stored(sensor)`` gives a sensor's data (default Exudyn's stored data of the last solve):
+    a run pieced together from several solves passes its own joined record.
+    """
+    read = stored if stored is not None else model.mbs.GetSensorStoredData
 
-def sensor_histories(model: SpanModel):
-    """Sensor data -> times, q, v, member forces, extras (boundary duplicates removed)."""
-    mbs = model.mbs
-    disp = _stored(mbs, model.displacement_sensors)
-    vel = _stored(mbs, model.velocity_sensors)
-    member = _stored(mbs, model.member_sensors)
-    link = _stored(mbs, model.link_sensors)
-    support = _stored(mbs, model.support_sensors)
+    def data(sensors: np.ndarray) -> list[np.ndarray]:
+        return [np.asarray(read(s)) for s in sensors.reshape(-1)]
+    disp = data(model.displacement_sensors)
+    vel = data(model.velocity_sensors)
+    member = data(model.member_sensors)
+    link = data(model.link_sensors)
+    support = data(model.support_sensors)
     rows = min(len(a) for a in disp + vel + member + link + support)
     times = disp[0][:rows, 0] if rows else np.zeros(0)
     # A continued solve records its start time again: keep strictly increasing times only.
