@@ -66,7 +66,8 @@ def _drive(watch, mbs, times, psi):
 def test_the_strike_watch_stops_at_the_step_onto_the_stop_and_keeps_the_grid_states():
     h, grid = 1e-5, 4e-5
     times = 0.3 + h * np.arange(30)
-    psi = np.where(times < 0.3 + 17.5 * h, 0.07, 0.081)      # meets the stop in step 18
+    ramp = 0.07 + 1e-4 * np.arange(30)                          # each state tells its step
+    psi = np.where(times < 0.3 + 17.5 * h, ramp, 0.081)      # meets the stop in step 18
     mbs = _FakeMbs(psi[0])
     watch = StrikeWatch(mbs, WHERE, PSI_B, 0.3, h, grid, keep_s=2 * h)
     stopped = _drive(watch, mbs, times, psi)
@@ -74,6 +75,8 @@ def test_the_strike_watch_stops_at_the_step_onto_the_stop_and_keeps_the_grid_sta
     assert watch.crossing == pytest.approx((0.3 + 17 * h, 0.3 + 18 * h))
     kept = [t for t, _ in watch.states]
     assert kept == pytest.approx([0.3 + 8 * h, 0.3 + 12 * h, 0.3 + 16 * h])   # every 4 steps
+    # Each kept state is the one at its time (Exudyn's first call, at the start, is no step).
+    assert [state[0][0] for _, state in watch.states] == pytest.approx(list(ramp[[8, 12, 16]]))
 
 
 def test_the_strike_watch_lets_a_quiet_piece_run_to_its_end():
@@ -122,10 +125,16 @@ def test_a_strike_is_redone_finely_and_the_history_keeps_its_instants():
     assert fine.times.shape == plain.times.shape and np.all(np.diff(fine.times) > 0)
     assert np.allclose(fine.times, plain.times, rtol=0.0, atol=1e-10)
     assert np.allclose(np.diff(fine.times), 2e-5, rtol=0.0, atol=1e-10)
-    # The redo changes the strike (the history differs there) but not the state before it.
+    # The redo leaves the history before the window as it was, goes on from the state at the
+    # window's start (continuous: the positions move on by far less than one 2e-5 s step's
+    # ~2e-5 m), and its rows, not the stopped solve's, make the strike.
     before = fine.times < windows[0, 0]
     assert np.array_equal(fine.member_forces[before], plain.member_forces[before])
-    assert np.max(np.abs(fine.member_forces - plain.member_forces)) > 1.0
+    after = (fine.times > windows[0, 0]) & (fine.times <= windows[0, 0] + 6.5e-5)
+    assert after.sum() == 3
+    assert np.max(np.abs(fine.coordinates[after] - plain.coordinates[after])) < 1e-7
+    strike = (fine.times > windows[0, 0]) & (fine.times <= first)
+    assert np.all(np.any(fine.member_forces[strike] != plain.member_forces[strike], axis=1))
 
 
 def test_a_run_without_strikes_is_not_redone():
