@@ -18,7 +18,9 @@ plane, and the station's node of each chain is pinned to its arm by an
 3. **Integration** (:func:`solve_span_frame`) with Exudyn's implicit integrators, which alone
    solve the joints (:data:`multibody.methods.JOINT_METHODS`): fixed steps, a fine one over
    the frame's impact phase and a coarser one after, full Newton with its tolerance in newtons
-   (:data:`NEWTON_TOLERANCE_N`).
+   (:data:`NEWTON_TOLERANCE_N`); in the impact phase every contact of an arm with its stop
+   is redone in a strike window at the finer ``strike_step`` (:func:`_integrate`,
+   :mod:`multibody.strike_watch`), on the same sample instants.
 
 Outputs in the span's layout (:mod:`multibody.span_solve`): the chains' node displacements
 from the iced statics, the clamp joints' own constraint forces as the member forces
@@ -48,17 +50,18 @@ from multibody.settings import quiet
 from multibody.solve import apply_options, final_status
 from multibody.span_build import SpanModel, build_span
 from multibody.span_solve import sensor_histories, span_dynamic_settings, span_static_settings
-from multibody import strike_watch
-from multibody.strike_watch import (STRIKE_MARGIN_STEPS, ContactWatch, StrikeWatch,
-                                    hinge_coordinates, strike_window)
+from multibody.strike_watch import (STRIKE_MARGIN_STEPS, STRIKE_SETTLE_S, ContactWatch,
+                                    StrikeWatch, hinge_coordinates, strike_window)
 
 NEWTON_TOLERANCE_N = 1e-5
 """Newton's absolute residual tolerance of the dynamic solve [N]: above the round-off of the
 chains' link forces (~1e4 N), below anything a history shows."""
 
 DEFAULT_STRIKE_STEP = 5e-6
-"""Step of the strike windows [s] (:mod:`multibody.strike_watch`): the few steps around an arm
-meeting or leaving its stop."""
+"""Step of the strike windows [s] (:mod:`multibody.strike_watch`): an arm's contact with its
+stop, from just before it meets it until all arms have settled off.  Triple 60 mm, 0-0.5 s,
+against the reference: worst clamp-force difference 414 N at 5e-6 s, 412 N at 2e-6 s (the
+tube is 100 N wide in time and value: both inside), 1934 N with the windows at 2e-5 s."""
 
 SAME_INSTANT_S = 1e-9
 """Sample times closer than this are one instant [s] (far below any step)."""
@@ -236,14 +239,17 @@ class _Record:
 
 def _integrate(model: SpanFrameModel, ss, phases, periods: dict, h_watched: float,
                h_strike: float, timeout: float | None, before_phase):
-    """Each phase in one solve at its step, but every step across a kink of a hinge law redone
-    at ``h_strike`` (:mod:`multibody.strike_watch`).
+    """Each phase in one solve at its step, but in the phases at the fine step (``h_watched``:
+    the impact phase) every contact of an arm with its stop redone at ``h_strike``
+    (:mod:`multibody.strike_watch`).
 
-    A :class:`multibody.strike_watch.StrikeWatch` stops the solve at the first step across a
-    kink; the rows up to the window's start (the latest kept grid state at least
+    A :class:`multibody.strike_watch.StrikeWatch` stops the solve at the first step onto or
+    off a stop; the rows up to the window's start (the latest kept grid state at least
     :data:`multibody.strike_watch.STRIKE_MARGIN_STEPS` steps before it) are kept, that state
-    restored, the window run at ``h_strike`` with the phase's sample grid (every step of the
-    phase where it samples every step), and the phase goes on from the window's end.
+    restored, and the window run at ``h_strike`` with the phase's sample grid (every step of
+    the phase where it samples every step) until a
+    :class:`multibody.strike_watch.ContactWatch` ends it, every arm settled off its stop for
+    :data:`multibody.strike_watch.STRIKE_SETTLE_S`; the phase goes on from there, watched.
 
     Returns
     -------
@@ -292,7 +298,7 @@ def _integrate(model: SpanFrameModel, ss, phases, periods: dict, h_watched: floa
             sd.SetSystemState(dict(watch.states)[w0], configuration=initial)
             sensors.writePeriod = grid
             steps_before = totals["steps"]
-            contact = ContactWatch(mbs, where, block, w0, h_strike, grid, w1, strike_watch.STRIKE_SETTLE_S)
+            contact = ContactWatch(mbs, where, block, w0, h_strike, grid, w1, STRIKE_SETTLE_S)
             status, message = run(w0, t1, h_strike, contact)
             t = t1 if contact.end is None else contact.end
             windows.append((w0, t))

@@ -1,4 +1,4 @@
-"""Strike-resolved stepping of the Exudyn span with frames (multibody.strike_watch, docs/model.md §15.4).
+"""Strike-resolved stepping of the Exudyn span with frames (docs/model.md §15.4).
 
 Independent routes: the kink test and the window arithmetic against values worked out by hand;
 the watches driven by a hand-made hinge history (a fake system that hands them coordinates);
@@ -159,3 +159,17 @@ def test_a_bad_strike_step_is_refused_in_one_line(value, rule):
     with pytest.raises(MethodError, match=rule) as err:
         check_strike_step(value, 2e-5)
     assert "strike_step" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.slow
+def test_triple_60_mm_clamp_forces_agree_with_the_reference_through_the_strikes():
+    # The scene the unrefined steps failed (0-0.5 s: 1943 N off, 1018 N outside the tube);
+    # measured with the strike windows: 414 N off, inside (about 2.5 min CPU in all).
+    pytest.importorskip("exudyn")
+    from comparison.api import compare
+    changes = {"model.formulation": "span", "spacer.model": "frame"}
+    result = compare(methods=["reference:Radau", "multibody:GeneralizedAlpha"], bundle="triple",
+                     ice_mm=60, changes=changes, t_end=0.5)
+    clamp = [h for h in result.pairs[0].histories if ":clamp" in h.name]
+    assert len(clamp) == 3 and all(h.passed for h in clamp)
+    assert result.passed
