@@ -309,7 +309,6 @@ def _integrate(model: SpanFrameModel, ss, phases, periods: dict, h_watched: floa
     return status, message, totals, wall, record, windows
 
 
-
 def solve_span_frame(system: SpanFrameSystem, method: str = "GeneralizedAlpha", *,
                      step: float | None = None, fine_step: float | None = None,
                      strike_step: float | None = None, t_end: float = 60.0,

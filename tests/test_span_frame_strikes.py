@@ -173,3 +173,36 @@ def test_triple_60_mm_clamp_forces_agree_with_the_reference_through_the_strikes(
     clamp = [h for h in result.pairs[0].histories if ":clamp" in h.name]
     assert len(clamp) == 3 and all(h.passed for h in clamp)
     assert result.passed
+
+
+def test_a_window_starts_from_the_kept_state_at_its_start(monkeypatch):
+    # The stopped solve ends a few steps past the window's start; the window must go on from
+    # the state kept at its start, not from where the stopped solve ended (a time shift of a
+    # few steps that the positions alone hardly show).
+    pytest.importorskip("exudyn")
+    import multibody.span_frame as span_frame
+
+    kept, started = [], []
+
+    class KeepingWatch(span_frame.StrikeWatch):
+        def __call__(self, mbs, t):
+            going_on = super().__call__(mbs, t)
+            if not going_on:
+                kept.append(dict(self.states))
+            return going_on
+
+    class StartingWatch(span_frame.ContactWatch):
+        def __call__(self, mbs, t):
+            if not started or started[-1][0] != self.start:
+                sd = mbs.systemData
+                started.append((self.start, np.array(sd.GetODE2Coordinates()),
+                                np.array(sd.GetODE2Coordinates_t())))
+            return super().__call__(mbs, t)
+
+    monkeypatch.setattr(span_frame, "StrikeWatch", KeepingWatch)
+    monkeypatch.setattr(span_frame, "ContactWatch", StartingWatch)
+    run = span_frame.solve_span_frame(_small("quad", 0.06), t_end=0.034, strike_step=5e-6)
+    assert run.status.ok and len(started) >= 1 and len(kept) == len(started)
+    for states, (w0, q, v) in zip(kept, started):
+        q_kept, v_kept = (np.asarray(part) for part in states[w0][:2])
+        assert np.array_equal(q, q_kept) and np.array_equal(v, v_kept), w0
