@@ -67,7 +67,6 @@ class FrameRhs:
         uxc, uzc, uphi = state[k], state[k + 1], state[k + 2]
         cp, sp = math.cos(phi), math.sin(phi)
         w2 = uphi * uphi
-        m_arm = self.m_arm
         f0, f1, f2 = 0.0, self.m_frame * g, 0.0
         a02 = a12 = 0.0
         a22 = self.j_frame
@@ -92,30 +91,68 @@ class FrameRhs:
                   else cable.transverse_load_and_slope_float(wx, *self.transverse[i])[0])
             fx = -px - d1 * vx - d2 * vx * abs(vx)
             fz = -load - d1 * vz - d2 * vz * abs(vz)
-            psi, rate = beta - phi, ub - uphi
-            torque = hinge_torque_float(psi, rate, self.k_hinge, self.k_stop, self.block,
-                                        self.c_hinge)
-            b2 = ub * ub
-            # Each point's force plus its d'Alembert share -m kappa (reference.frame_ode).
-            apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
-            apz = m_arm * (g + w2 * hz + b2 * (a / 2) * ez)
-            clx = fx + m * (w2 * hx + b2 * a * ex)
-            clz = fz + m * (w2 * hz + b2 * a * ez)
-            onx, onz = apx + clx, apz + clz
+            onx, onz, on_phi, on_arm, on_hinge, column, arm_diag = arm_share(
+                self, fx, fz, m, w2, (hx, hz, dhx, dhz, ex, ez, dex, dez, beta - phi, ub - uphi,
+                                      ub))
             f0 += onx
             f1 += onz
-            f2 += dhx * onx + dhz * onz - torque
-            f_arm.append(dex * ((a / 2) * apx + a * clx) + dez * ((a / 2) * apz + a * clz)
-                         + torque)
-            on_hinge = m_arm + m
-            moment = m_arm * a / 2 + m * a
+            f2 += on_phi
+            f_arm.append(on_arm)
             a02 += on_hinge * dhx
             a12 += on_hinge * dhz
             a22 += on_hinge * (hx0 * hx0 + hz0 * hz0)
-            columns.append((moment * dex, moment * dez, moment * (dhx * dex + dhz * dez)))
-            diag.append(self.j_arm + m_arm * a * a / 4 + m * a * a)
+            columns.append(column)
+            diag.append(arm_diag)
         return np.array(state[k:] + solve_arrow(self.total, a02, a12, a22, (f0, f1, f2),
                                                 columns, f_arm, diag))
+
+
+def arm_share(frame, fx: float, fz: float, m: float, w2: float, geometry: tuple) -> tuple:
+    """One arm and the point pinned to it in the frame's Lagrange equations (docs/model.md
+    §15.1, :mod:`reference.frame_ode`), on floats: the lumped frame's cable tie and every span
+    station's clamped chain node alike.
+
+    Parameters
+    ----------
+    frame
+        The hinge and arm constants: ``a``, ``g``, ``m_arm``, ``j_arm`` and the hinge law's
+        ``k_hinge``, ``k_stop``, ``block``, ``c_hinge`` (:class:`FrameRhs`,
+        :class:`reference.span_frame_scalar.FrameStations`).
+    fx, fz : float
+        Force on the pinned point besides its weight's share of the arm's [N].
+    m : float
+        Mass of the pinned point [kg].
+    w2 : float
+        phi'^2 [rad^2/s^2].
+    geometry : tuple
+        (h_x, h_z, dh_x, dh_z, e_x, e_z, de_x, de_z, psi, psi', beta'): the hinge offset R(phi)
+        h0 and its phi-derivative [m], the arm direction R(beta) e0 and its beta-derivative
+        [-], the hinge's rotation [rad] and rate [rad/s], the arm's rate [rad/s].
+
+    Returns
+    -------
+    tuple
+        (force on the frame in x and z [N], its moment about the frame's phi [N m], the
+        generalised force on the arm's beta [N m], the translating mass at the hinge [kg],
+        the arm's mass-matrix column against (x_C, z_C, phi), its diagonal entry [kg m^2]).
+        The frame's phi-phi entry is the caller's: it is |h0|^2 (on_hinge) in either form.
+    """
+    hx, hz, dhx, dhz, ex, ez, dex, dez, psi, rate, ub = geometry
+    a, g, m_arm = frame.a, frame.g, frame.m_arm
+    torque = hinge_torque_float(psi, rate, frame.k_hinge, frame.k_stop, frame.block,
+                                frame.c_hinge)
+    b2 = ub * ub
+    # Each point's force plus its d'Alembert share -m kappa (reference.frame_ode).
+    apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
+    apz = m_arm * (g + w2 * hz + b2 * (a / 2) * ez)
+    clx = fx + m * (w2 * hx + b2 * a * ex)
+    clz = fz + m * (w2 * hz + b2 * a * ez)
+    onx, onz = apx + clx, apz + clz
+    moment = m_arm * a / 2 + m * a
+    return (onx, onz, dhx * onx + dhz * onz - torque,
+            dex * ((a / 2) * apx + a * clx) + dez * ((a / 2) * apz + a * clz) + torque,
+            m_arm + m, (moment * dex, moment * dez, moment * (dhx * dex + dhz * dez)),
+            frame.j_arm + m_arm * a * a / 4 + m * a * a)
 
 
 def hinge_torque_float(psi: float, rate: float, k_hinge: float, k_stop: float, block: float,

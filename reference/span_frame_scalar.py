@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from reference.frame_scalar import hinge_torque_float, solve_arrow
+from reference.frame_scalar import arm_share, solve_arrow
 
 
 class FrameStations:
@@ -80,7 +80,7 @@ class FrameStations:
     def accelerations(self, force: np.ndarray) -> list:
         """Every station's frame accelerations (S (n+3) floats) from the chains' nodal forces
         at the state of the last :meth:`place` [m/s^2, rad/s^2]."""
-        n, a, g, m_arm = self.n, self.a, self.g, self.m_arm
+        n, g, m_arm = self.n, self.g, self.m_arm
         out = []
         for s, (uphi, station) in enumerate(self._arms):
             w2 = uphi * uphi
@@ -89,29 +89,21 @@ class FrameStations:
             a22 = self.j_frame
             total = self.m_frame + n * m_arm
             columns, f_arm, diag = [], [], []
-            for i, (hx, hz, dhx, dhz, ex, ez, dex, dez, psi, rate, ub) in enumerate(station):
+            for i, geometry in enumerate(station):
                 m = self.mass[s][i]
                 total += m
                 fx, fz = float(force[self.slaved_x[s][i]]), float(force[self.slaved_z[s][i]])
-                torque = hinge_torque_float(psi, rate, self.k_hinge, self.k_stop, self.block,
-                                            self.c_hinge)
-                b2 = ub * ub
-                apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
-                apz = m_arm * (g + w2 * hz + b2 * (a / 2) * ez)
-                clx = fx + m * (w2 * hx + b2 * a * ex)
-                clz = fz + m * (w2 * hz + b2 * a * ez)
-                onx, onz = apx + clx, apz + clz
+                onx, onz, on_phi, on_arm, on_hinge, column, arm_diag = arm_share(
+                    self, fx, fz, m, w2, geometry)
+                dhx, dhz = geometry[2], geometry[3]
                 f0 += onx
                 f1 += onz
-                f2 += dhx * onx + dhz * onz - torque
-                f_arm.append(dex * ((a / 2) * apx + a * clx) + dez * ((a / 2) * apz + a * clz)
-                             + torque)
-                on_hinge = m_arm + m
-                moment = m_arm * a / 2 + m * a
+                f2 += on_phi
+                f_arm.append(on_arm)
                 a02 += on_hinge * dhx
                 a12 += on_hinge * dhz
                 a22 += on_hinge * (dhx * dhx + dhz * dhz)
-                columns.append((moment * dex, moment * dez, moment * (dhx * dex + dhz * dez)))
-                diag.append(self.j_arm + m_arm * a * a / 4 + m * a * a)
+                columns.append(column)
+                diag.append(arm_diag)
             out.extend(solve_arrow(total, a02, a12, a22, (f0, f1, f2), columns, f_arm, diag))
         return out
