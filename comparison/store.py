@@ -112,6 +112,10 @@ def code_version() -> str:
     for path in paths:
         sources.update(path.relative_to(root).as_posix().encode())
         sources.update(path.read_bytes())
+    # Which span right-hand side runs here (numba installed or not) changes the last digits
+    # of a span run, so the two never share a record.
+    from reference.span_solve import DEFAULT_KERNEL
+    sources.update(f"span kernel: {DEFAULT_KERNEL}".encode())
     try:
         version = importlib.metadata.version("spacer-xcheck")
     except importlib.metadata.PackageNotFoundError:

@@ -13,6 +13,7 @@ Jacobian, so it gets the analytic one densified (or its own finite differences).
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import replace
 
 import numpy as np
@@ -54,6 +55,15 @@ dense LU) for the same answer, since only the L-stable Radau steps over the ligh
 axial link modes; against rtol 1e-6 the default is off by 2e-6 deg in max rotation and 1.2e-6
 in peak member force (``tests/test_span_convergence.py``)."""
 
+KERNELS = ("compiled", "numpy")
+COMPILED_AVAILABLE = importlib.util.find_spec("numba") is not None
+"""Whether the compiled right-hand side (:mod:`reference.span_kernel`, numba: the ``fast``
+extra) can run here; found without importing numba (0.5 s), which only a span run pays."""
+DEFAULT_KERNEL = "compiled" if COMPILED_AVAILABLE else "numpy"
+"""The right-hand side a span run uses unless told: compiled where numba is installed (quad
+30 mm, N = 20, 20 s: 1.6 times cheaper, 1.8 times with modal damping; docs/performance.md),
+else the pure-numpy :func:`reference.span_ode.rhs`, which gives the same forces to round-off."""
+
 STATIC_FORCE_TOLERANCE_N = 1e-3
 """Largest nodal force residual of an accepted static state [N] (docs/model.md §13: newtons)."""
 
@@ -89,7 +99,8 @@ def _jacobian_option(eq: SpanEquations, method: str, jac: str) -> dict:
 
 def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float | None = None,
                atol: float | None = None, t_end: float = 60.0, timeout: float | None = None,
-               jac: str = "analytic", max_step: float = np.inf) -> Trajectory:
+               jac: str = "analytic", max_step: float = np.inf,
+               kernel: str = DEFAULT_KERNEL) -> Trajectory:
     """Integrate the span ODE from the ice-shedding state (docs/model.md §13: rest in the iced statics).
 
     Parameters
@@ -106,6 +117,9 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
         Jacobian of the implicit methods (ignored by the explicit ones).
     max_step : float
         Largest step [s].
+    kernel : {"compiled", "numpy"}
+        The right-hand side: :mod:`reference.span_kernel` (needs numba) or
+        :func:`reference.span_ode.rhs`; default :data:`DEFAULT_KERNEL`.
 
     Returns
     -------
@@ -116,12 +130,13 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     """
     solver_class, implicit = check_method(method, jac)
     rtol, atol = check_tolerances(rtol, atol, t_end, DEFAULT_RTOL)
+    right_hand_side = _right_hand_side(kernel)
     dof = system.n_dof
 
     def phase(t0: float):
         eq = SpanEquations(system.at(t0))
         cls, options = _solver(eq, method, jac) if implicit else (solver_class, {})
-        return cls, lambda t, y, eq=eq: rhs(t, y, eq), options
+        return cls, right_hand_side(eq), options
 
     # At rest in the iced statics; the shedding is in the weights.
     times, y, dense, status, message, stats, wall = integrate_phases(
@@ -133,7 +148,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     coords, vels = y[:, :dof], y[:, dof:]
     settings = {"rtol": rtol, "atol": atol, "t_end": t_end, "jacobian": jac if implicit else None,
                 "max_step": None if np.isinf(max_step) else max_step,
-                "segments": system.segments}
+                "segments": system.segments, "kernel": kernel}
     releases = system.release_instants(t_end)
     if releases:
         settings["release_instants"] = len(releases)
@@ -145,6 +160,19 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
         velocities=vels, member_forces=forces, status=status,
         message=message, stats=stats, wall_time_s=wall, extras=extras,
     )
+
+
+def _right_hand_side(kernel: str):
+    """``eq -> f(t, y)`` of the chosen right-hand side (module docstring of
+    :mod:`reference.span_kernel`); a kernel that cannot run here is refused."""
+    if kernel not in KERNELS:
+        raise MethodError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+    if kernel == "numpy":
+        return lambda eq: (lambda t, y, eq=eq: rhs(t, y, eq))
+    if not COMPILED_AVAILABLE:
+        raise MethodError("kernel = 'compiled': needs numba (pip install \"spacer-xcheck[fast]\")")
+    from reference.span_kernel import span_rhs  # imports numba: only a span run pays for it
+    return span_rhs
 
 
 def check_tolerances(rtol: float | None, atol: float | None, t_end: float,

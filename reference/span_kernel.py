@@ -1,0 +1,161 @@
+"""The span's right-hand side compiled by numba (docs/model.md §13, §16): optional, same physics.
+
+:func:`reference.span_ode.rhs` is array code whose cost is the per-operation overhead of
+numpy on small arrays (about 30 operations of 2-3 µs each for 228 coordinates), not its
+arithmetic. The same sum of forces written as loops and compiled is 7 times cheaper per call
+(quad 30 mm, N = 20: 58.5 µs against 8.2 µs), and a whole reference span run 1.6-1.8 times
+(:data:`reference.span_solve` measures it; docs/performance.md). This module imports numba and
+is imported only where a span run is made with it installed (the ``fast`` extra):
+:func:`reference.span_solve.solve_span` picks it by default when numba can be imported and
+keeps :func:`reference.span_ode.rhs` as the pure-numpy path (``kernel="numpy"``). Both give
+the same forces to round-off (``tests/test_span_kernel.py``: 1e-15 relative); summed in another
+order, whole runs then differ by ~1e-9 relative.
+
+The loops follow :func:`reference.span_ode.nodal_forces` term by term: links (tension-only
+when the system says so), spacer members (the §5 law scaled per member, plus its dashpot),
+suspension strings (tension-only springs), gravity, the node dashpots and the drag on x and z.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from reference.span_ode import SpanEquations
+
+
+@njit(cache=True)
+def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stiffness,
+              link_length, link_damping, tension_only, spacer_damping, critical_elongation,
+              spacer_cubic, spacer_offset, spacer_stiffness, string_nodes, string_anchor,
+              string_length, string_stiffness, gravity_force, viscous, aero, inv_mass):
+    """dy/dt for one state; the arguments as :func:`span_rhs` unpacks them [SI units]."""
+    n, nodes, _ = static.shape
+    free = nodes - 2
+    dof = n * free * 3
+    out = np.empty(2 * dof)
+    forces = out[dof:]
+    forces[:] = 0.0
+    # Links: link k runs from node k to node k + 1 of its chain (nodes 0 and N are the
+    # supports, at rest); T / length times the difference vector pulls its start node by
+    # +T e and its end node by -T e.
+    for c in range(n):
+        for k in range(nodes - 1):
+            start, end = (c * free + k - 1) * 3, (c * free + k) * 3
+            # Positions first, then their difference, as the numpy path rounds them.
+            s0, s1, s2 = static[c, k, 0], static[c, k, 1], static[c, k, 2]
+            e0, e1, e2 = static[c, k + 1, 0], static[c, k + 1, 1], static[c, k + 1, 2]
+            r0 = r1 = r2 = 0.0
+            if k >= 1:
+                s0 += y[start]
+                s1 += y[start + 1]
+                s2 += y[start + 2]
+                r0 -= y[dof + start]
+                r1 -= y[dof + start + 1]
+                r2 -= y[dof + start + 2]
+            if k < free:
+                e0 += y[end]
+                e1 += y[end + 1]
+                e2 += y[end + 2]
+                r0 += y[dof + end]
+                r1 += y[dof + end + 1]
+                r2 += y[dof + end + 2]
+            d0, d1, d2 = e0 - s0, e1 - s1, e2 - s2
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if tension_only and length <= link_length:
+                continue
+            ratio = (link_stiffness * (length - link_length)
+                     + link_damping * ((d0 * r0 + d1 * r1 + d2 * r2) / length)) / length
+            if k >= 1:
+                forces[start] += ratio * d0
+                forces[start + 1] += ratio * d1
+                forces[start + 2] += ratio * d2
+            if k < free:
+                forces[end] -= ratio * d0
+                forces[end + 1] -= ratio * d1
+                forces[end + 2] -= ratio * d2
+    # Spacer members between the station nodes of two chains: member (a, b) pulls a by +F e
+    # and b by -F e, F = F_s(dl) + c_s d(length)/dt.
+    for s in range(stations.shape[0]):
+        node = stations[s]
+        for m in range(members.shape[0]):
+            a, b = members[m, 0], members[m, 1]
+            ia, ib = (a * free + node - 1) * 3, (b * free + node - 1) * 3
+            d0 = (static[b, node, 0] + y[ib]) - (static[a, node, 0] + y[ia])
+            d1 = (static[b, node, 1] + y[ib + 1]) - (static[a, node, 1] + y[ia + 1])
+            d2 = (static[b, node, 2] + y[ib + 2]) - (static[a, node, 2] + y[ia + 2])
+            r0 = y[dof + ib] - y[dof + ia]
+            r1 = y[dof + ib + 1] - y[dof + ia + 1]
+            r2 = y[dof + ib + 2] - y[dof + ia + 2]
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            dl = length - rest_length[m]
+            if abs(dl) < critical_elongation:
+                spring = spacer_cubic * dl * dl * dl
+            else:
+                sign = 1.0 if dl > 0.0 else (-1.0 if dl < 0.0 else 0.0)
+                spring = sign * spacer_offset + spacer_stiffness * dl
+            pull = (member_scale[m] * spring
+                    + spacer_damping * ((d0 * r0 + d1 * r1 + d2 * r2) / length)) / length
+            forces[ia] += pull * d0
+            forces[ia + 1] += pull * d1
+            forces[ia + 2] += pull * d2
+            forces[ib] -= pull * d0
+            forces[ib + 1] -= pull * d1
+            forces[ib + 2] -= pull * d2
+    # Strings of a section: a tension-only spring pulls its junction towards the tower point.
+    for c in range(n):
+        for j in range(string_nodes.shape[0]):
+            node = string_nodes[j]
+            i = (c * free + node - 1) * 3
+            d0 = static[c, node, 0] + y[i] - string_anchor[c, j, 0]
+            d1 = static[c, node, 1] + y[i + 1] - string_anchor[c, j, 1]
+            d2 = static[c, node, 2] + y[i + 2] - string_anchor[c, j, 2]
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if length <= string_length:
+                continue
+            ratio = string_stiffness * (length - string_length) / length
+            forces[i] -= ratio * d0
+            forces[i + 1] -= ratio * d1
+            forces[i + 2] -= ratio * d2
+    for i in range(dof):
+        v = y[dof + i]
+        out[i] = v
+        forces[i] = (forces[i] + gravity_force[i] - (viscous[i] + aero[i] * abs(v)) * v) * inv_mass[i]
+    return out
+
+
+def span_rhs(eq: SpanEquations):
+    """``f(t, y)`` of the span ODE for scipy's integrators, on :func:`_span_rhs`.
+
+    Parameters
+    ----------
+    eq : SpanEquations
+        The system at one phase (its node values).
+
+    Returns
+    -------
+    callable
+        ``f(t [s], y) -> dy/dt``, a new array every call (scipy keeps some of them).
+    """
+    s = eq.system
+    anchor = (np.broadcast_to(s.string_anchor, (s.n, len(eq.string_rows), 3)).astype(float)
+              if len(eq.string_rows) else np.zeros((s.n, 0, 3)))
+    members = np.ascontiguousarray(np.asarray(s.members, dtype=np.int64).reshape(-1, 2))
+    arguments = (np.ascontiguousarray(s.static_positions, dtype=float),
+                 np.ascontiguousarray(eq.stations, dtype=np.int64), members,
+                 np.ascontiguousarray(s.rest_length, dtype=float).reshape(-1),
+                 np.ascontiguousarray(s.member_scale, dtype=float).reshape(-1),
+                 float(s.link_stiffness), float(s.link_length), float(s.link_damping),
+                 bool(s.tension_only), float(s.spacer_damping), float(s.critical_elongation),
+                 float(s.spacer_cubic), float(s.spacer_offset), float(s.spacer_stiffness),
+                 np.ascontiguousarray(eq.string_rows, dtype=np.int64), np.ascontiguousarray(anchor),
+                 float(s.string_length), float(s.string_stiffness),
+                 *(np.ascontiguousarray(a, dtype=float)
+                   for a in (eq.gravity_force, eq.viscous, eq.aero, eq.inv_mass)))
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        return _span_rhs(y, *arguments)
+
+    return f
