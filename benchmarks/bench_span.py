@@ -4,10 +4,11 @@ Quad bundle, 30 mm ice, N = 20 links per chain, 20 s, each engine at its default
 medians of ``--repeat`` timed runs after one warm-up:
 
 * per engine: wall and CPU time of one run (span statics excluded, the engine's build
-  included), steps;
+  included), steps; the reference also with its numpy right-hand side where the compiled one
+  (:mod:`reference.span_kernel`, numba) is its default;
 * per engine: one whole run through the harness (``comparison.engines.run``: span statics,
   integration, static solve, metrics), as ``simulate`` and every sweep run it;
-* where the CPU time of one reference run goes: right-hand sides, Jacobians, factorisations
+* where the CPU time of one reference run goes, per right-hand side: right-hand sides, Jacobians, factorisations
   and solves of Radau's linear systems (:mod:`reference.span_banded`), the histories, and the
   rest (scipy's Radau step, dense output, the stepping loop);
 * where the time of one multibody run goes: the span statics, the Exudyn build (incl.
@@ -59,7 +60,11 @@ def _engines():
     except ImportError:
         print("reference.span_solve not available: reference engine skipped")
     else:
+        from reference.span_solve import COMPILED_AVAILABLE
         engines["reference (defaults)"] = lambda s, t: reference_solve_span(s, t_end=t)
+        if COMPILED_AVAILABLE:   # the default is then the compiled right-hand side
+            engines["reference, numpy rhs"] = lambda s, t: reference_solve_span(
+                s, t_end=t, kernel="numpy")
     return engines
 
 
@@ -87,10 +92,15 @@ def _timed_parts(parts):
             setattr(owner, name, function)
 
 
-def _reference_breakdown(system, t_end, repeat):
+def _reference_breakdown(system, t_end, repeat, kernel):
     """Medians over ``repeat`` reference runs of each part's CPU time, and its call count."""
     from reference import span_banded, span_solve as reference_span_solve
-    parts = {"right-hand sides": (reference_span_solve, "rhs"),
+    if kernel == "numpy":
+        rhs = (reference_span_solve, "rhs")
+    else:
+        from reference import span_kernel
+        rhs = (span_kernel, "_span_rhs")
+    parts = {"right-hand sides": rhs,
              "Jacobians": (span_banded.SpanBands, "jacobian"),
              "LU factorisations": (span_banded.BandedJacobian, "factor"),
              "linear solves": (span_banded.BandedFactor, "solve"),
@@ -100,7 +110,7 @@ def _reference_breakdown(system, t_end, repeat):
     for _ in range(repeat):
         with _timed_parts(parts) as totals:
             start = time.process_time()
-            reference_span_solve.solve_span(system, t_end=t_end)
+            reference_span_solve.solve_span(system, t_end=t_end, kernel=kernel)
             total = time.process_time() - start
         rows.append({**{k: tuple(v) for k, v in totals.items()},
                      "rest": (1, total - sum(v[1] for v in totals.values())),
@@ -149,10 +159,14 @@ def main(argv=None) -> None:
         print(f"{'harness ' + spec.label:>28s}: wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
               f"(statics, run, static solve, metrics; static: {outcome.static_message})")
 
-    print("\nreference run, where the CPU goes (medians; timer overhead in rest):")
-    for key, (calls, cpu) in _reference_breakdown(system, args.t_end, args.repeat).items():
-        per_call = f"{cpu / calls * 1e6:8.1f} us x {calls}" if calls > 1 else ""
-        print(f"  {key:>18s} {cpu:7.3f} s  {per_call}")
+    from reference.span_solve import KERNELS, COMPILED_AVAILABLE
+    for kernel in KERNELS if COMPILED_AVAILABLE else ("numpy",):
+        print(f"\nreference run, {kernel} right-hand side, where the CPU goes (medians; timer "
+              f"overhead in rest):")
+        for key, (calls, cpu) in _reference_breakdown(system, args.t_end, args.repeat,
+                                                      kernel).items():
+            per_call = f"{cpu / calls * 1e6:8.1f} us x {calls}" if calls > 1 else ""
+            print(f"  {key:>18s} {cpu:7.3f} s  {per_call}")
 
     rows = []
     for _ in range(args.repeat):

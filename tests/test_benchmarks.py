@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-import pytest
+from reference.span_solve import COMPILED_AVAILABLE
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
@@ -72,7 +72,9 @@ def test_bench_span(capsys):
     out = capsys.readouterr().out
     assert "quad 30 mm, N = 2" in out and "multibody DOPRI5 symbolic: wall" in out
     assert "harness multibody:" in out and "multibody run, medians of wall time [s]" in out
-    assert "reference run, where the CPU goes" in out
+    assert "reference run, numpy right-hand side, where the CPU goes" in out
+    # With numba installed the compiled right-hand side is the default, broken down as well.
+    assert ("reference run, compiled right-hand side" in out) == COMPILED_AVAILABLE
     assert all(f"{part} " in out for part in ("right-hand sides", "LU factorisations",
                                                "linear solves", "rest"))
     assert "none of the three" in out
