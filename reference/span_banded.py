@@ -157,11 +157,15 @@ class BandedRadau(Radau):
         As :class:`scipy.integrate.Radau`; ``fun`` the span right-hand side of ``equations``.
     equations : SpanEquations
         The system whose analytic Jacobian Radau uses (no ``jac`` argument).
+    banded_solve : callable, optional
+        ``(BandedFactor, b) -> x`` in place of :meth:`BandedFactor.solve`
+        (:func:`reference.span_kernel.banded_solve`, the same solve compiled).
     **options
         rtol, atol, max_step, first_step as for Radau.
     """
 
-    def __init__(self, fun, t0, y0, t_bound, *, equations: SpanEquations, **options) -> None:
+    def __init__(self, fun, t0, y0, t_bound, *, equations: SpanEquations, banded_solve=None,
+                 **options) -> None:
         # Radau's own set-up evaluates (and counts) the analytic Jacobian at y0 once.
         super().__init__(fun, t0, y0, t_bound, jac=lambda t, y: jacobian(t, y, equations),
                          **options)
@@ -180,4 +184,4 @@ class BandedRadau(Radau):
         self.J = bands.jacobian(self.y)
         self.I = _Identity()
         self.lu = lu
-        self.solve_lu = lambda factor, b: factor.solve(b)
+        self.solve_lu = banded_solve or (lambda factor, b: factor.solve(b))

@@ -159,3 +159,60 @@ def span_rhs(eq: SpanEquations):
         return _span_rhs(y, *arguments)
 
     return f
+
+
+@njit(cache=True)
+def _band_lu_solve(lu, lower, upper, pivots, b):
+    """LAPACK's ``?gbtrs`` (no transpose, one right-hand side) on ``?gbtrf``'s factors, in place.
+
+    ``lu`` in gbtrf's band storage (the LU's fill-in in its first ``lower`` rows, the diagonal
+    in row ``lower + upper``), ``pivots`` 0-based as scipy returns them: the row interchanges
+    and multipliers of L column by column, then U's banded back substitution (``?tbsv``).
+    """
+    n = b.shape[0]
+    diagonal = lower + upper
+    for j in range(n - 1):
+        p = pivots[j]
+        if p != j:
+            b[p], b[j] = b[j], b[p]
+        bj = b[j]
+        for i in range(1, min(lower, n - 1 - j) + 1):
+            b[j + i] -= lu[diagonal + i, j] * bj
+    for j in range(n - 1, -1, -1):
+        if b[j] != 0:
+            b[j] = b[j] / lu[diagonal, j]
+            t = b[j]
+            for i in range(max(0, j - diagonal), j):
+                b[i] -= t * lu[diagonal + i - j, j]
+    return b
+
+
+@njit(cache=True)
+def _schur_solve(b, c, zero, state_order, state_inverse, indptr, indices, damping, lu, lower,
+                 upper, pivots):
+    """x with (c I - J) x = b by the Schur complement of :mod:`reference.span_banded`."""
+    dof = state_order.shape[0] // 2
+    r = np.empty(dof, dtype=lu.dtype)
+    half = np.empty(dof, dtype=lu.dtype)
+    for i in range(dof):
+        r[i] = b[state_order[i]]
+    for i in range(dof):     # s + c r - B r, B in CSR, summed in its index order as scipy does
+        product = zero
+        for k in range(indptr[i], indptr[i + 1]):
+            product += damping[k] * r[indices[k]]
+        half[i] = b[state_order[dof + i]] + c * r[i] - product
+    _band_lu_solve(lu, lower, upper, pivots, half)
+    out = np.empty(2 * dof, dtype=lu.dtype)
+    for k in range(2 * dof):
+        j = state_inverse[k]
+        out[k] = half[j] if j < dof else c * half[j - dof] - r[j - dof]
+    return out
+
+
+def banded_solve(factor, b: np.ndarray) -> np.ndarray:
+    """:meth:`reference.span_banded.BandedFactor.solve` compiled: the same solve of Radau's
+    ``c I - J`` (to round-off: LAPACK's BLAS may fuse multiply-adds that these loops do not)."""
+    bands, damping = factor.jac.bands, factor.jac.damping_matrix
+    return _schur_solve(b, factor.c, 0.0 * factor.c, bands.state_order, bands.state_inverse,
+                        damping.indptr, damping.indices, damping.data, factor.lu, bands.lower,
+                        bands.upper, factor.pivots)

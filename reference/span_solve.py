@@ -81,11 +81,15 @@ def check_method(method: str, jac: str = "analytic") -> tuple[type, bool]:
     return METHODS[method]
 
 
-def _solver(eq: SpanEquations, method: str, jac: str) -> tuple[type, dict]:
+def _solver(eq: SpanEquations, method: str, jac: str, kernel: str) -> tuple[type, dict]:
     """The solver class and its Jacobian options: Radau with the analytic Jacobian solves its
-    linear systems banded (:class:`reference.span_banded.BandedRadau`, the same steps)."""
+    linear systems banded (:class:`reference.span_banded.BandedRadau`, the same steps), by the
+    compiled solve with the compiled right-hand side."""
     if method == "Radau" and jac == "analytic":
-        return BandedRadau, {"equations": eq}
+        if kernel == "numpy":
+            return BandedRadau, {"equations": eq}
+        from reference.span_kernel import banded_solve
+        return BandedRadau, {"equations": eq, "banded_solve": banded_solve}
     return METHODS[method][0], _jacobian_option(eq, method, jac)
 
 
@@ -135,7 +139,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
 
     def phase(t0: float):
         eq = SpanEquations(system.at(t0))
-        cls, options = _solver(eq, method, jac) if implicit else (solver_class, {})
+        cls, options = _solver(eq, method, jac, kernel) if implicit else (solver_class, {})
         return cls, right_hand_side(eq), options
 
     # At rest in the iced statics; the shedding is in the weights.

@@ -3,6 +3,8 @@
 * its forces against the ones assembled element by element from the post-processing helpers
   (``tests/test_span_speed.py``'s independent route) and against the numpy right-hand side, on
   taut and slack states, with and without spacer members, with strings (a section);
+* its solve of Radau's ``c I - J`` against the full matrix's residual and the numpy banded
+  solve (LAPACK), for a real and a complex shift;
 * a whole run with either kernel: the same metrics to far inside the engine bar, the kernel
   recorded in the run's settings;
 * the choice: an unknown kernel and a compiled one without numba are refused, and the store
@@ -11,6 +13,7 @@
 
 import numpy as np
 import pytest
+from scipy.linalg import lapack
 
 pytest.importorskip("numba")  # the `fast` and `test` extras install it
 
@@ -18,8 +21,9 @@ from comparison import store  # noqa: E402
 from reference import span_solve  # noqa: E402
 from reference.result import MethodError  # noqa: E402
 from reference.scene import preset  # noqa: E402
-from reference.span_kernel import span_rhs  # noqa: E402
-from reference.span_ode import SpanEquations, link_kinematics, link_law, rhs  # noqa: E402
+from reference.span_banded import SpanBands  # noqa: E402
+from reference.span_kernel import _band_lu_solve, banded_solve, span_rhs  # noqa: E402
+from reference.span_ode import SpanEquations, jacobian, link_kinematics, link_law, rhs  # noqa: E402
 from reference.span_system import build_span  # noqa: E402
 from test_span_speed import SCENES, _forces_from_helpers, _state, _system, _without_members  # noqa: E402
 
@@ -43,6 +47,44 @@ def test_compiled_forces_match_the_element_helpers(name, scale, members):
     expected = _forces_from_helpers(eq, q, v) * eq.inv_mass
     assert np.all(np.abs(got[dof:] - expected) < 1e-12 * round_off)
     assert np.all(np.abs(got[dof:] - rhs(0.0, y, eq)[dof:]) < 1e-13 * round_off)
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+@pytest.mark.parametrize("shift", [3.7e3, 2.1e3 + 1.4e3j])   # Radau's real and complex c
+def test_compiled_banded_solve_solves_the_shifted_system(name, shift):
+    system = _system(name)
+    eq = SpanEquations(system)
+    y = _state(system, 1e-3)
+    factor = SpanBands(eq).jacobian(y).factor(shift)
+    rng = np.random.default_rng(4)
+    b = rng.normal(size=2 * system.n_dof) + (0.0 if np.isrealobj(shift) else
+                                             1j * rng.normal(size=2 * system.n_dof))
+    x = banded_solve(factor, b)
+    # Independent route: the residual of the full 2-by-2 block system, (c I - J) x = b.
+    full = shift * np.eye(2 * system.n_dof) - jacobian(0.0, y, eq).toarray()
+    assert np.max(np.abs(full @ x - b)) < 1e-9 * np.max(np.abs(b))
+    np.testing.assert_allclose(x, factor.solve(b), rtol=0, atol=1e-12 * np.max(np.abs(x)))
+
+
+@pytest.mark.parametrize("dtype", [float, complex])
+def test_band_lu_solve_is_lapacks_gbtrs_with_row_interchanges(dtype):
+    # A random band matrix (not diagonally dominant, unlike Radau's): gbtrf must pivot, so the
+    # interchanges are exercised; the independent route is numpy's dense solve.
+    rng = np.random.default_rng(5)
+    n, lower, upper = 40, 5, 3
+    dense = np.zeros((n, n), dtype)
+    for i in range(n):
+        for j in range(max(0, i - lower), min(n, i + upper + 1)):
+            dense[i, j] = rng.normal() + (1j * rng.normal() if dtype is complex else 0.0)
+    band = np.zeros((2 * lower + upper + 1, n), dtype, order="F")
+    for j in range(n):
+        for i in range(max(0, j - upper), min(n, j + lower + 1)):
+            band[lower + upper + i - j, j] = dense[i, j]
+    lu, pivots, info = (lapack.zgbtrf if dtype is complex else lapack.dgbtrf)(band, lower, upper)
+    assert info == 0 and np.any(pivots != np.arange(n))
+    b = rng.normal(size=n).astype(dtype)
+    x = _band_lu_solve(lu, lower, upper, pivots, b.copy())
+    np.testing.assert_allclose(x, np.linalg.solve(dense, b), rtol=1e-10, atol=1e-12)
 
 
 def test_each_call_returns_its_own_array():
