@@ -96,14 +96,14 @@ def _reference_breakdown(system, t_end, repeat, kernel):
     """Medians over ``repeat`` reference runs of each part's CPU time, and its call count."""
     from reference import span_banded, span_solve as reference_span_solve
     if kernel == "numpy":
-        rhs = (reference_span_solve, "rhs")
+        rhs, solves = (reference_span_solve, "rhs"), (span_banded.BandedFactor, "solve")
     else:
         from reference import span_kernel
-        rhs = (span_kernel, "_span_rhs")
+        rhs, solves = (span_kernel, "_span_rhs"), (span_kernel, "banded_solve")
     parts = {"right-hand sides": rhs,
              "Jacobians": (span_banded.SpanBands, "jacobian"),
              "LU factorisations": (span_banded.BandedJacobian, "factor"),
-             "linear solves": (span_banded.BandedFactor, "solve"),
+             "linear solves": solves,
              "histories": (reference_span_solve, "finish_history"),
              "link histories": (reference_span_solve, "link_histories")}
     rows = []
