@@ -1,15 +1,16 @@
-"""The span's right-hand side compiled by numba (docs/model.md §13, §16): optional, same physics.
+"""The span's right-hand side and Radau's banded solve compiled by numba (docs/model.md §13, §16).
 
-:func:`reference.span_ode.rhs` is array code whose cost is the per-operation overhead of
-numpy on small arrays (about 30 operations of 2-3 µs each for 228 coordinates), not its
-arithmetic. The same sum of forces written as loops and compiled is 7 times cheaper per call
-(quad 30 mm, N = 20: 58.5 µs against 8.2 µs), and a whole reference span run 1.6-1.8 times
-(:data:`reference.span_solve` measures it; docs/performance.md). This module imports numba and
-is imported only where a span run is made with it installed (the ``fast`` extra):
-:func:`reference.span_solve.solve_span` picks it by default when numba can be imported and
-keeps :func:`reference.span_ode.rhs` as the pure-numpy path (``kernel="numpy"``). Both give
-the same forces to round-off (``tests/test_span_kernel.py``: 1e-15 relative); summed in another
-order, whole runs then differ by ~1e-9 relative.
+:func:`reference.span_ode.rhs` and :meth:`reference.span_banded.BandedFactor.solve` are array
+code whose cost is numpy's per-operation overhead on small arrays (about 30 and a dozen
+operations of 2-3 µs each for 228 coordinates), not their arithmetic. Written as loops and
+compiled (:func:`span_rhs`, :func:`banded_solve`) they cost 7.6 µs instead of 81 µs per
+right-hand side, and a whole reference span run half as much CPU (quad 30 mm, N = 20, 20 s;
+docs/performance.md). This module imports numba and is imported only by a span run made with
+it installed (the ``fast`` extra): :func:`reference.span_solve.solve_span` uses it by default
+when numba can be imported and keeps the numpy code as the other path (``kernel="numpy"``).
+The forces agree to 1e-13 of the largest link tension, the solves to LAPACK's to round-off
+(``tests/test_span_kernel.py``); summed in another order, Radau's step decisions change in
+their last bits, so whole runs differ within the integration tolerance.
 
 The loops follow :func:`reference.span_ode.nodal_forces` term by term: links (tension-only
 when the system says so), spacer members (the §5 law scaled per member, plus its dashpot),

@@ -60,9 +60,10 @@ COMPILED_AVAILABLE = importlib.util.find_spec("numba") is not None
 """Whether the compiled right-hand side (:mod:`reference.span_kernel`, numba: the ``fast``
 extra) can run here; found without importing numba (0.5 s), which only a span run pays."""
 DEFAULT_KERNEL = "compiled" if COMPILED_AVAILABLE else "numpy"
-"""The right-hand side a span run uses unless told: compiled where numba is installed (quad
-30 mm, N = 20, 20 s: 1.6 times cheaper, 1.8 times with modal damping; docs/performance.md),
-else the pure-numpy :func:`reference.span_ode.rhs`, which gives the same forces to round-off."""
+"""The right-hand side and banded solve a span run uses unless told: compiled where numba is
+installed (quad 30 mm, N = 20, 20 s: 0.52 of the numpy run's CPU, 0.56 with modal damping;
+docs/performance.md), else the pure-numpy :func:`reference.span_ode.rhs` and
+:meth:`reference.span_banded.BandedFactor.solve`, which give the same numbers to round-off."""
 
 STATIC_FORCE_TOLERANCE_N = 1e-3
 """Largest nodal force residual of an accepted static state [N] (docs/model.md §13: newtons)."""
@@ -122,8 +123,9 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     max_step : float
         Largest step [s].
     kernel : {"compiled", "numpy"}
-        The right-hand side: :mod:`reference.span_kernel` (needs numba) or
-        :func:`reference.span_ode.rhs`; default :data:`DEFAULT_KERNEL`.
+        The right-hand side and Radau's banded solve: :mod:`reference.span_kernel` (needs
+        numba) or :func:`reference.span_ode.rhs` and :mod:`reference.span_banded`'s own;
+        default :data:`DEFAULT_KERNEL`.
 
     Returns
     -------
