@@ -61,7 +61,11 @@ DEFAULT_STRIKE_STEP = 5e-6
 """Step of the strike windows [s] (:mod:`multibody.strike_watch`): an arm's contact with its
 stop, from just before it meets it until all arms have settled off.  Triple 60 mm, 0-0.5 s,
 against the reference: worst clamp-force difference 414 N at 5e-6 s, 412 N at 2e-6 s (the
-tube is 100 N wide in time and value: both inside), 1934 N with the windows at 2e-5 s."""
+tube is 100 N wide in time and value: both inside), 1934 N with the windows at 2e-5 s.
+After the impact phase nothing is watched: where the triple's arms hover across their stops'
+kink at 3.54-3.61 s (60 mm) the run is 1.16 kN off the reference at its 1e-3 s step, and a
+strike step would have to be 1e-6 s, with 2e-5 s steps before it (docs/frame.md: 59 N against
+rtol 1e-9 over 3.5-3.8 s; 2e-6 s: 173 N; 2e-6 s after 1e-3 s steps: 550 N)."""
 
 SAME_INSTANT_S = 1e-9
 """Sample times closer than this are one instant [s] (far below any step)."""

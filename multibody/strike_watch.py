@@ -12,7 +12,10 @@ until every arm has been off its stop for :data:`STRIKE_SETTLE_S` (at 5e-6 s: 41
 the engine bar's tube).  :class:`StrikeWatch` stops a solve at the first step across a kink
 and keeps the states at the sensors' grid points; :func:`strike_window` says where the redo
 starts; :class:`ContactWatch` ends it, on the sensors' grid, so that both engines still
-sample the same instants.
+sample the same instants.  The watch runs in the impact phase only: past it the arms of the
+triple at 60 mm hover across their stops' kink (3.54-3.61 s, within 4e-5 rad of psi_b), where
+windows in the coarse phase would not suffice (docs/model.md §15.4: the coarse steps before
+such a window already decide the history there).
 """
 
 from __future__ import annotations
