@@ -43,7 +43,8 @@ does not resolve the arms' strikes on their stops.  Triple 60 mm, the clamp forc
 CPU (16 653 steps).  Not converged where the arms hover across their stops' kink after the
 impact phase (triple 60 mm, 3.54-3.61 s, 0-4 s runs against rtol 1e-9, atol 1e-11): 152 N
 off at 1e-7 (49 N outside the engine bar's tube; 61 s CPU), 6.5 N at rtol 1e-8 with this
-atol (inside; 77 s CPU; atol 1e-10: 15 N, 161 s; the yardstick 588 s).  Left at 1e-7 (the numbers of docs/frame.md's study
+atol (inside; 77 s CPU; atol 1e-10: 15 N, 161 s; the yardstick 588 s); over 10 s rtol 1e-8
+costs 4 % more CPU than 1e-7 (triple and quad 60 mm).  Left at 1e-7 (the numbers of docs/frame.md's study
 were made with it); a run there takes ``rtol`` (``--method reference:Radau,rtol=1e-8,...``)."""
 
 SETTINGS = ("rtol", "atol", "t_end", "timeout", "max_step")
