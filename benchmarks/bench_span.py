@@ -60,7 +60,7 @@ def _engines():
     except ImportError:
         print("reference.span_solve not available: reference engine skipped")
     else:
-        from reference.span_solve import COMPILED_AVAILABLE
+        from reference.kernels import COMPILED_AVAILABLE
         engines["reference (defaults)"] = lambda s, t: reference_solve_span(s, t_end=t)
         if COMPILED_AVAILABLE:   # the default is then the compiled right-hand side
             engines["reference, numpy rhs"] = lambda s, t: reference_solve_span(
@@ -159,7 +159,7 @@ def main(argv=None) -> None:
         print(f"{'harness ' + spec.label:>28s}: wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
               f"(statics, run, static solve, metrics; static: {outcome.static_message})")
 
-    from reference.span_solve import KERNELS, COMPILED_AVAILABLE
+    from reference.kernels import COMPILED_AVAILABLE, KERNELS
     for kernel in KERNELS if COMPILED_AVAILABLE else ("numpy",):
         print(f"\nreference run, {kernel} right-hand side, where the CPU goes (medians; timer "
               f"overhead in rest):")

@@ -48,6 +48,7 @@ from comparison.formulations import compact_outcome_histories
 from comparison.files import (digest, probe_writable, read_limited,
                               remove_abandoned_temporaries, write_atomic)
 from comparison.histories import Histories
+from reference import kernels
 
 if TYPE_CHECKING:  # annotations only: the store keeps records, it runs nothing
     from comparison.engines import MethodSpec, RunOutcome
@@ -114,8 +115,7 @@ def code_version() -> str:
         sources.update(path.read_bytes())
     # Which span right-hand side runs here (numba installed or not) changes the last digits
     # of a span run, so the two never share a record.
-    from reference.span_solve import DEFAULT_KERNEL
-    sources.update(f"span kernel: {DEFAULT_KERNEL}".encode())
+    sources.update(f"span kernel: {kernels.DEFAULT_KERNEL}".encode())
     try:
         version = importlib.metadata.version("spacer-xcheck")
     except importlib.metadata.PackageNotFoundError:

@@ -13,7 +13,6 @@ Jacobian, so it gets the analytic one densified (or its own finite differences).
 
 from __future__ import annotations
 
-import importlib.util
 from dataclasses import replace
 
 import numpy as np
@@ -22,6 +21,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 from scipy.sparse.linalg import spsolve
 from threadpoolctl import threadpool_limits
 
+from reference.kernels import COMPILED_AVAILABLE, DEFAULT_KERNEL, KERNELS
 from reference.result import MethodError, Status, Trajectory
 from reference.sampling import sample_times
 from reference.span_banded import BandedRadau
@@ -54,16 +54,6 @@ N = 20, t_end 20 s: Radau took 826 steps (about 2-3 s), BDF ~9000 steps and LSOD
 dense LU) for the same answer, since only the L-stable Radau steps over the lightly damped
 axial link modes; against rtol 1e-6 the default is off by 2e-6 deg in max rotation and 1.2e-6
 in peak member force (``tests/test_span_convergence.py``)."""
-
-KERNELS = ("compiled", "numpy")
-COMPILED_AVAILABLE = importlib.util.find_spec("numba") is not None
-"""Whether the compiled right-hand side (:mod:`reference.span_kernel`, numba: the ``fast``
-extra) can run here; found without importing numba (0.5 s), which only a span run pays."""
-DEFAULT_KERNEL = "compiled" if COMPILED_AVAILABLE else "numpy"
-"""The right-hand side and banded solve a span run uses unless told: compiled where numba is
-installed (quad 30 mm, N = 20, 20 s: 0.52 of the numpy run's CPU, 0.56 with modal damping;
-docs/performance.md), else the pure-numpy :func:`reference.span_ode.rhs` and
-:meth:`reference.span_banded.BandedFactor.solve`, which give the same numbers to round-off."""
 
 STATIC_FORCE_TOLERANCE_N = 1e-3
 """Largest nodal force residual of an accepted static state [N] (docs/model.md §13: newtons)."""
@@ -125,7 +115,7 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     kernel : {"compiled", "numpy"}
         The right-hand side and Radau's banded solve: :mod:`reference.span_kernel` (needs
         numba) or :func:`reference.span_ode.rhs` and :mod:`reference.span_banded`'s own;
-        default :data:`DEFAULT_KERNEL`.
+        default :data:`reference.kernels.DEFAULT_KERNEL`.
 
     Returns
     -------

@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-from reference.span_solve import COMPILED_AVAILABLE
+from reference.kernels import COMPILED_AVAILABLE
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 

@@ -18,7 +18,7 @@ from scipy.linalg import lapack
 pytest.importorskip("numba")  # the `fast` and `test` extras install it
 
 from comparison import store  # noqa: E402
-from reference import span_solve  # noqa: E402
+from reference import kernels, span_solve  # noqa: E402
 from reference.result import MethodError  # noqa: E402
 from reference.scene import preset  # noqa: E402
 from reference.span_banded import SpanBands  # noqa: E402
@@ -100,7 +100,7 @@ def test_each_call_returns_its_own_array():
 def test_a_run_is_the_same_with_either_kernel():
     system = build_span(preset("quad").with_({"ice.thickness": 0.03,
                                               "model.formulation": "span", "span.segments": 6}))
-    runs = {k: span_solve.solve_span(system, t_end=0.5, kernel=k) for k in span_solve.KERNELS}
+    runs = {k: span_solve.solve_span(system, t_end=0.5, kernel=k) for k in kernels.KERNELS}
     compiled, numpy_run = runs["compiled"], runs["numpy"]
     assert compiled.settings["kernel"] == "compiled" and numpy_run.settings["kernel"] == "numpy"
     assert compiled.status.ok and numpy_run.status.ok
@@ -123,8 +123,8 @@ def test_an_unknown_or_unavailable_kernel_is_refused(monkeypatch):
 def test_records_of_the_two_kernels_never_share_a_key(monkeypatch):
     store.code_version.cache_clear()
     here = store.code_version()
-    other = "numpy" if span_solve.DEFAULT_KERNEL == "compiled" else "compiled"
-    monkeypatch.setattr(span_solve, "DEFAULT_KERNEL", other)
+    other = "numpy" if kernels.DEFAULT_KERNEL == "compiled" else "compiled"
+    monkeypatch.setattr(kernels, "DEFAULT_KERNEL", other)
     store.code_version.cache_clear()
     try:
         assert store.code_version() != here

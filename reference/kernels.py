@@ -1,0 +1,19 @@
+"""Which right-hand side a span run uses: the compiled one where numba is installed.
+
+Found without importing numba (0.5 s) or any solver, so that the store can key a record by it
+(:func:`comparison.store.code_version`) and a lumped run pays nothing for it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+KERNELS = ("compiled", "numpy")
+COMPILED_AVAILABLE = importlib.util.find_spec("numba") is not None
+"""Whether the compiled right-hand side and banded solve (:mod:`reference.span_kernel`,
+numba: the ``fast`` extra) can run here."""
+DEFAULT_KERNEL = "compiled" if COMPILED_AVAILABLE else "numpy"
+"""The right-hand side and banded solve a span run uses unless told: compiled where numba is
+installed (quad 30 mm, N = 20, 20 s: 0.52 of the numpy run's CPU, 0.56 with modal damping;
+docs/performance.md), else the pure-numpy :func:`reference.span_ode.rhs` and
+:meth:`reference.span_banded.BandedFactor.solve`, which give the same numbers to round-off."""
