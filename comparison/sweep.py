@@ -225,6 +225,14 @@ def _terminate_workers(pool: ProcessPoolExecutor) -> None:
         process.terminate()
     for process in processes:
         process.join()
+    # A worker killed while it wrote its result leaves the pool's reader thread waiting for
+    # the rest of that message; the parent's own copy of the pipe's write end keeps it from
+    # ever seeing the end of the pipe, so ``shutdown`` waited for that thread for ever (seen
+    # once: the SIGINT case of tests/test_faults_processes.py). With every writer closed the
+    # read ends, the pool counts as broken and its thread exits.
+    result_queue = getattr(pool, "_result_queue", None)
+    if processes and result_queue is not None:
+        result_queue._writer.close()
 
 
 def _progress_bar(total: int, progress: bool | None) -> tqdm:

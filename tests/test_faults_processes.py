@@ -196,3 +196,33 @@ def test_a_second_ctrl_c_ends_adequacy_and_its_workers(tmp_path):
         for w in workers:
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+def _write_half_a_result_and_wait(marker: str) -> None:
+    """Pool task: put the first bytes of a result message into the pool's result pipe, as a
+    worker killed in the middle of sending its record leaves it, then wait to be killed."""
+    import multiprocessing
+    import struct
+
+    result_queue = multiprocessing.current_process()._args[1]   # _process_worker's argument
+    os.write(result_queue._writer.fileno(), struct.pack("!i", 1000) + b"cut short")
+    Path(marker).write_text("written")
+    time.sleep(3600)
+
+
+def test_a_result_cut_short_by_the_kill_does_not_hang_the_shutdown(tmp_path):
+    # The pool's reader thread has half a message and waits for the rest; the sweep's Ctrl-C
+    # path (_terminate_workers, then shutdown) must still end. Before the fix this hung in
+    # shutdown for ever (the SIGINT case above, once in CI): the test then never ends.
+    from concurrent.futures import ProcessPoolExecutor
+
+    from comparison.sweep import _terminate_workers
+
+    marker = tmp_path / "marker"
+    pool = ProcessPoolExecutor(max_workers=1)
+    pool.submit(_write_half_a_result_and_wait, str(marker))
+    while not marker.exists():   # the event: the cut-short message is in the pipe
+        time.sleep(POLL_S)
+    _terminate_workers(pool)
+    pool.shutdown(cancel_futures=True)   # returns: the reader saw the pipe's end
+    assert not any(p.is_alive() for p in (pool._processes or {}).values())
