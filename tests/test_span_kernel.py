@@ -23,27 +23,22 @@ from reference.result import MethodError  # noqa: E402
 from reference.scene import preset  # noqa: E402
 from reference.span_banded import SpanBands  # noqa: E402
 from reference.span_kernel import _band_lu_solve, banded_solve, span_rhs  # noqa: E402
-from reference.span_ode import SpanEquations, jacobian, link_kinematics, link_law, rhs  # noqa: E402
+from reference.span_ode import SpanEquations, jacobian, rhs  # noqa: E402
 from reference.span_system import build_span  # noqa: E402
-from test_span_speed import SCENES, _forces_from_helpers, _state, _system, _without_members  # noqa: E402
+from test_span_speed import (SCENES, _forces_from_helpers, _state, _system,  # noqa: E402
+                             element_case, element_cases)
 
 
-@pytest.mark.parametrize("members", ["members", "none"])
-@pytest.mark.parametrize("name", list(SCENES))
-@pytest.mark.parametrize("scale", [1e-3, 0.3])   # links taut; many slack, members past dl_0
+@element_cases
 def test_compiled_forces_match_the_element_helpers(name, scale, members):
-    system = _system(name)
-    if members == "none":
-        system = _without_members(system)
-    eq = SpanEquations(system)
+    system, eq, y, tension = element_case(name, scale, members)
     dof = system.n_dof
-    y = _state(system, scale)
     q, v = y[:dof], y[dof:]
     got = span_rhs(eq)(0.0, y)
     np.testing.assert_array_equal(got[:dof], v)
-    # Forces are differences of link tensions of ~1e4-1e5 N: round-off ~1e-11 of those (the
-    # numpy path sums the same terms in another order: a few units in the last place).
-    round_off = np.abs(link_law(system, *link_kinematics(eq, q, v)[1:3])).max() * eq.inv_mass
+    # Round-off of the link tensions (the numpy path sums the same terms in another order: a
+    # few units in the last place), as accelerations.
+    round_off = tension * eq.inv_mass
     expected = _forces_from_helpers(eq, q, v) * eq.inv_mass
     assert np.all(np.abs(got[dof:] - expected) < 1e-12 * round_off)
     assert np.all(np.abs(got[dof:] - rhs(0.0, y, eq)[dof:]) < 1e-13 * round_off)

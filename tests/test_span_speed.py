@@ -81,21 +81,42 @@ def _forces_from_helpers(eq, q, v):
     return forces[:, 1:-1].ravel()
 
 
-@pytest.mark.parametrize("members", ["members", "none"])
-@pytest.mark.parametrize("name", list(SCENES))
-@pytest.mark.parametrize("scale", [1e-3, 0.3])   # links taut; many slack, members past dl_0
-def test_right_hand_side_matches_the_element_helpers(name, scale, members):
+ELEMENT_CASES = [pytest.mark.parametrize("members", ["members", "none"]),
+                 pytest.mark.parametrize("name", list(SCENES)),
+                 # links taut; many slack, members past dl_0
+                 pytest.mark.parametrize("scale", [1e-3, 0.3])]
+"""The states a right-hand side is checked on against :func:`_forces_from_helpers`."""
+
+
+def element_cases(test):
+    """The test parametrized over :data:`ELEMENT_CASES`."""
+    for mark in ELEMENT_CASES:
+        test = mark(test)
+    return test
+
+
+def element_case(name, scale, members):
+    """(system, equations, state, largest link tension [N]) of one :data:`ELEMENT_CASES` case.
+
+    Forces are differences of link tensions of ~1e4-1e5 N: round-off is ~1e-11 of the largest.
+    """
     system = _system(name)
     if members == "none":
         system = _without_members(system)
     eq = SpanEquations(system)
-    dof = system.n_dof
     y = _state(system, scale)
+    dof = system.n_dof
+    tension = np.abs(link_law(system, *link_kinematics(eq, y[:dof], y[dof:])[1:3])).max()
+    return system, eq, y, tension
+
+
+@element_cases
+def test_right_hand_side_matches_the_element_helpers(name, scale, members):
+    system, eq, y, tension = element_case(name, scale, members)
+    dof = system.n_dof
     q, v = y[:dof], y[dof:]
     expected = _forces_from_helpers(eq, q, v)
     got = nodal_forces(eq, q, v)
-    # Forces are differences of link tensions of ~1e4-1e5 N: round-off ~1e-11 of those.
-    tension = np.abs(link_law(system, *link_kinematics(eq, q, v)[1:3])).max()
     assert np.max(np.abs(got - expected)) < 1e-12 * tension
     np.testing.assert_array_equal(rhs(0.0, y, eq)[:dof], v)
     np.testing.assert_allclose(rhs(0.0, y, eq)[dof:], got * eq.inv_mass, rtol=1e-15)
