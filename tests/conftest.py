@@ -53,6 +53,22 @@ def run_cli(capsys, *argv):
     return code, out, err
 
 
+def run_quick_line_study(capsys, out_dir, stem: str, *argv) -> tuple[list[dict], str]:
+    """``work-precision --quick`` of a line study (comparison/studies/line_study.py) into
+    ``out_dir``: checks that it exits 0 and writes its four files, and returns the rows of
+    ``<stem>.csv`` and what it printed."""
+    import csv
+
+    code, out, err = run_cli(capsys, "work-precision", "--quick", *argv, "--out", str(out_dir),
+                             "--workers", "1", "--no-progress")
+    assert code == 0, out + err
+    path = out_dir / stem
+    for suffix in (".csv", ".png", ".md", ".html"):
+        assert path.with_suffix(suffix).stat().st_size > 0, suffix
+    with open(path.with_suffix(".csv")) as f:
+        return list(csv.DictReader(f)), out
+
+
 def cpu_limited(seconds: float, *, default_sigint: bool = False):
     """``preexec_fn`` for a subprocess: the kernel stops it after ``seconds`` of CPU time.
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 
 import pytest
@@ -10,7 +9,7 @@ import pytest
 from comparison.studies.frame_work_precision import FRAME, LINES
 from comparison.studies.line_study import Line
 
-from conftest import run_cli
+from conftest import run_cli, run_quick_line_study
 
 REFERENCE = {"max_rotation_deg": 50.0, "static_rotation_deg": 40.0, "max_clamp_force_N": 2e4}
 
@@ -51,15 +50,9 @@ def test_every_line_asks_the_engine_for_what_its_method_takes():
 
 
 def test_the_quick_study_writes_its_files_and_resumes(tmp_path, capsys):
-    argv = ("work-precision", "--quick", "--bundle", "twin", "--ice-mm", "10", "--set",
-            "spacer.model=frame", "--out", str(tmp_path), "--workers", "1", "--no-progress")
-    code, out, err = run_cli(capsys, *argv)
-    assert code == 0, out + err
-    stem = tmp_path / "work_precision_frame_twin_10mm"
-    for suffix in (".csv", ".png", ".md", ".html"):
-        assert stem.with_suffix(suffix).stat().st_size > 0, suffix
-    with open(stem.with_suffix(".csv")) as f:
-        rows = list(csv.DictReader(f))
+    argv = ("--bundle", "twin", "--ice-mm", "10", "--set", "spacer.model=frame")
+    stem = "work_precision_frame_twin_10mm"
+    rows, out = run_quick_line_study(capsys, tmp_path, stem, *argv)
     assert [r["line"] for r in rows] == ["reference:LSODA"] * 2 + [
         "multibody:GeneralizedAlpha ρ∞=0.9"] * 2
     assert all(r["status"] == "success" and float(r["cpu_s"]) > 0 for r in rows)
@@ -68,8 +61,8 @@ def test_the_quick_study_writes_its_files_and_resumes(tmp_path, capsys):
     for a, b in ((rows[0], rows[1]), (rows[2], rows[3])):
         assert 0 < float(b["max_rotation_err"]) <= float(a["max_rotation_err"]) < 1e-2
     assert "4 points (6 runs computed, 0 from the store)" in out
-    code, out, _ = run_cli(capsys, *argv)
-    assert code == 0 and "4 points (0 runs computed, 6 from the store)" in out
+    _, out = run_quick_line_study(capsys, tmp_path, stem, *argv)
+    assert "4 points (0 runs computed, 6 from the store)" in out
 
 
 def test_a_span_frame_is_refused_with_the_formulations_it_takes(tmp_path, capsys):

@@ -4,7 +4,6 @@ and measures every error against a reference that a direct run reproduces."""
 
 from __future__ import annotations
 
-import csv
 import math
 
 import pytest
@@ -12,7 +11,7 @@ import pytest
 from comparison.api import simulate
 from comparison.commands.work_precision import LINE_STUDIES, LINE_STUDY_T_END_S, _design
 from comparison.studies.span_work_precision import GA_LATE_FACTOR, GA_NEWTON_TOL_N, LINES, SPAN
-from conftest import run_cli
+from conftest import run_cli, run_quick_line_study
 
 CHANGES = {"model.formulation": "span", "span.segments": 4}
 SMALL = tuple(word for key, value in CHANGES.items() for word in ("--set", f"{key}={value}"))
@@ -52,15 +51,9 @@ def test_the_force_bar_is_relative_and_the_rotation_bar_absolute():
 
 def test_the_quick_study_writes_its_files_resumes_and_its_reference_is_a_direct_run(tmp_path,
                                                                                    capsys):
-    argv = ("work-precision", "--quick", "--bundle", "twin", "--ice-mm", "30", *SMALL,
-            "--t-end", "0.2", "--out", str(tmp_path), "--workers", "1", "--no-progress")
-    code, out, err = run_cli(capsys, *argv)
-    assert code == 0, out + err
-    stem = tmp_path / "work_precision_span_twin_30mm"
-    for suffix in (".csv", ".png", ".md", ".html"):
-        assert stem.with_suffix(suffix).stat().st_size > 0, suffix
-    with open(stem.with_suffix(".csv")) as f:
-        rows = list(csv.DictReader(f))
+    argv = ("--bundle", "twin", "--ice-mm", "30", *SMALL, "--t-end", "0.2")
+    stem = "work_precision_span_twin_30mm"
+    rows, out = run_quick_line_study(capsys, tmp_path, stem, *argv)
     assert [r["line"] for r in rows] == ["reference:Radau"] * 2 + [
         "multibody:GeneralizedAlpha late_step=25×step newton_tol=0.0001"] * 2
     assert all(r["status"] == "success" and float(r["cpu_s"]) > 0 for r in rows)
@@ -77,14 +70,14 @@ def test_the_quick_study_writes_its_files_resumes_and_its_reference_is_a_direct_
     finest = simulate(bundle="twin", ice_mm=30, changes=CHANGES, engine="multibody",
                       method="GeneralizedAlpha", step=2e-4, late_step=GA_LATE_FACTOR * 2e-4,
                       newton_tol=GA_NEWTON_TOL_N, t_end=0.2).metrics
-    md = stem.with_suffix(".md").read_text(encoding="utf-8")
+    md = (tmp_path / f"{stem}.md").read_text(encoding="utf-8")
     assert f"max rotation {reference['max_rotation_deg']:.4f}°" in md
     for measure, key in (("max_rotation", "max_rotation_deg"),
                          ("peak_spacer_force", "max_spacer_force_N")):
         direct = abs(finest[key] - reference[key]) / abs(reference[key])
         assert float(rows[3][f"{measure}_err"]) == pytest.approx(direct, rel=1e-3), measure
-    code, out, _ = run_cli(capsys, *argv)
-    assert code == 0 and "4 points (0 runs computed, 6 from the store)" in out
+    _, out = run_quick_line_study(capsys, tmp_path, stem, *argv)
+    assert "4 points (0 runs computed, 6 from the store)" in out
 
 
 @pytest.mark.parametrize("value", ["-1", "0"])
