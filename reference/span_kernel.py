@@ -127,6 +127,25 @@ def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stif
     return out
 
 
+def rhs_arguments(eq: SpanEquations) -> tuple:
+    """The arguments of :func:`_span_rhs` after the state, for one phase's system (SI units)."""
+    s = eq.system
+    anchor = (np.broadcast_to(s.string_anchor, (s.n, len(eq.string_rows), 3)).astype(float)
+              if len(eq.string_rows) else np.zeros((s.n, 0, 3)))
+    members = np.ascontiguousarray(np.asarray(s.members, dtype=np.int64).reshape(-1, 2))
+    return (np.ascontiguousarray(s.static_positions, dtype=float),
+            np.ascontiguousarray(eq.stations, dtype=np.int64), members,
+            np.ascontiguousarray(s.rest_length, dtype=float).reshape(-1),
+            np.ascontiguousarray(s.member_scale, dtype=float).reshape(-1),
+            float(s.link_stiffness), float(s.link_length), float(s.link_damping),
+            bool(s.tension_only), float(s.spacer_damping), float(s.critical_elongation),
+            float(s.spacer_cubic), float(s.spacer_offset), float(s.spacer_stiffness),
+            np.ascontiguousarray(eq.string_rows, dtype=np.int64), np.ascontiguousarray(anchor),
+            float(s.string_length), float(s.string_stiffness),
+            *(np.ascontiguousarray(a, dtype=float)
+              for a in (eq.gravity_force, eq.viscous, eq.aero, eq.inv_mass)))
+
+
 def span_rhs(eq: SpanEquations):
     """``f(t, y)`` of the span ODE for scipy's integrators, on :func:`_span_rhs`.
 
@@ -140,21 +159,7 @@ def span_rhs(eq: SpanEquations):
     callable
         ``f(t [s], y) -> dy/dt``, a new array every call (scipy keeps some of them).
     """
-    s = eq.system
-    anchor = (np.broadcast_to(s.string_anchor, (s.n, len(eq.string_rows), 3)).astype(float)
-              if len(eq.string_rows) else np.zeros((s.n, 0, 3)))
-    members = np.ascontiguousarray(np.asarray(s.members, dtype=np.int64).reshape(-1, 2))
-    arguments = (np.ascontiguousarray(s.static_positions, dtype=float),
-                 np.ascontiguousarray(eq.stations, dtype=np.int64), members,
-                 np.ascontiguousarray(s.rest_length, dtype=float).reshape(-1),
-                 np.ascontiguousarray(s.member_scale, dtype=float).reshape(-1),
-                 float(s.link_stiffness), float(s.link_length), float(s.link_damping),
-                 bool(s.tension_only), float(s.spacer_damping), float(s.critical_elongation),
-                 float(s.spacer_cubic), float(s.spacer_offset), float(s.spacer_stiffness),
-                 np.ascontiguousarray(eq.string_rows, dtype=np.int64), np.ascontiguousarray(anchor),
-                 float(s.string_length), float(s.string_stiffness),
-                 *(np.ascontiguousarray(a, dtype=float)
-                   for a in (eq.gravity_force, eq.viscous, eq.aero, eq.inv_mass)))
+    arguments = rhs_arguments(eq)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         return _span_rhs(y, *arguments)
@@ -210,10 +215,77 @@ def _schur_solve(b, c, zero, state_order, state_inverse, indptr, indices, dampin
     return out
 
 
+def solve_arguments(factor) -> tuple:
+    """The arguments of :func:`_schur_solve` after the right-hand side, for one factorisation."""
+    bands, damping = factor.jac.bands, factor.jac.damping_matrix
+    return (factor.c, 0.0 * factor.c, bands.state_order, bands.state_inverse, damping.indptr,
+            damping.indices, damping.data, factor.lu, bands.lower, bands.upper, factor.pivots)
+
+
 def banded_solve(factor, b: np.ndarray) -> np.ndarray:
     """:meth:`reference.span_banded.BandedFactor.solve` compiled: the same solve of Radau's
     ``c I - J`` (to round-off: LAPACK's BLAS may fuse multiply-adds that these loops do not)."""
-    bands, damping = factor.jac.bands, factor.jac.damping_matrix
-    return _schur_solve(b, factor.c, 0.0 * factor.c, bands.state_order, bands.state_inverse,
-                        damping.indptr, damping.indices, damping.data, factor.lu, bands.lower,
-                        bands.upper, factor.pivots)
+    return _schur_solve(b, *solve_arguments(factor))
+
+
+@njit(cache=True)
+def _collocation(y, h, Z0, scale, tol, T, TI, TI_REAL, TI_COMPLEX, mu_real, mu_complex,
+                 max_iterations, rhs_args, real_args, complex_args):
+    """scipy's ``solve_collocation_system`` (Radau IIA's simplified Newton iteration) on the
+    compiled right-hand side and solves, operation for operation
+    (:class:`reference.span_radau.CompiledRadau`'s Newton iteration).
+
+    Returns (converged, iterations, Z, rate or NaN for none, right-hand sides evaluated).
+    """
+    n = y.shape[0]
+    m_real = mu_real / h
+    m_complex = mu_complex / h
+    W = np.zeros((3, n))
+    for k in range(3):
+        for i in range(3):
+            W[k] += TI[k, i] * Z0[i]
+    Z = Z0.copy()
+    F = np.empty((3, n))
+    dW = np.empty((3, n))
+    dW_norm_old = -1.0  # none yet
+    rate = np.nan       # none yet
+    converged = False
+    evaluations = 0
+    iterations = 0
+    for k in range(max_iterations):
+        iterations = k + 1
+        for i in range(3):  # the span's forces do not depend on t: its stage times unused
+            F[i] = _span_rhs(y + Z[i], *rhs_args)
+        evaluations += 3
+        if not np.all(np.isfinite(F)):
+            break
+        f_real = np.empty(n)
+        f_complex = np.empty(n, dtype=np.complex128)
+        for j in range(n):
+            f_real[j] = (F[0, j] * TI_REAL[0] + F[1, j] * TI_REAL[1] + F[2, j] * TI_REAL[2]
+                         - m_real * W[0, j])
+            f_complex[j] = (F[0, j] * TI_COMPLEX[0] + F[1, j] * TI_COMPLEX[1]
+                            + F[2, j] * TI_COMPLEX[2] - m_complex * (W[1, j] + 1j * W[2, j]))
+        dW_real = _schur_solve(f_real, *real_args)
+        dW_complex = _schur_solve(f_complex, *complex_args)
+        total = 0.0
+        for j in range(n):
+            dW[0, j] = dW_real[j]
+            dW[1, j] = dW_complex[j].real
+            dW[2, j] = dW_complex[j].imag
+            for i in range(3):
+                total += (dW[i, j] / scale[j]) ** 2
+        dW_norm = math.sqrt(total) / math.sqrt(3 * n)  # scipy's RMS norm
+        if dW_norm_old >= 0.0:
+            rate = dW_norm / dW_norm_old
+        if not np.isnan(rate) and (
+                rate >= 1 or rate ** (max_iterations - k) / (1 - rate) * dW_norm > tol):
+            break
+        W += dW
+        for i in range(3):
+            Z[i] = T[i, 0] * W[0] + T[i, 1] * W[1] + T[i, 2] * W[2]
+        if dW_norm == 0 or not np.isnan(rate) and rate / (1 - rate) * dW_norm < tol:
+            converged = True
+            break
+        dW_norm_old = dW_norm
+    return converged, iterations, Z, rate, evaluations

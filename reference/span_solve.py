@@ -74,13 +74,14 @@ def check_method(method: str, jac: str = "analytic") -> tuple[type, bool]:
 
 def _solver(eq: SpanEquations, method: str, jac: str, kernel: str) -> tuple[type, dict]:
     """The solver class and its Jacobian options: Radau with the analytic Jacobian solves its
-    linear systems banded (:class:`reference.span_banded.BandedRadau`, the same steps), by the
-    compiled solve with the compiled right-hand side."""
+    linear systems banded (:class:`reference.span_banded.BandedRadau`, the same steps); with
+    the compiled right-hand side, its solves and Newton iteration are compiled too
+    (:class:`reference.span_radau.CompiledRadau`)."""
     if method == "Radau" and jac == "analytic":
         if kernel == "numpy":
             return BandedRadau, {"equations": eq}
-        from reference.span_kernel import banded_solve
-        return BandedRadau, {"equations": eq, "banded_solve": banded_solve}
+        from reference.span_radau import CompiledRadau  # imports numba, as the kernel does
+        return CompiledRadau, {"equations": eq}
     return METHODS[method][0], _jacobian_option(eq, method, jac)
 
 
