@@ -38,6 +38,10 @@ class SpanBands:
     Parameters
     ----------
     eq : SpanEquations
+    entries : callable, optional
+        ``y -> (dF/dq, dF/dv)`` at ``eq``'s fixed Jacobian entries; default
+        :func:`reference.span_ode.jacobian_entries` (the compiled one:
+        :func:`reference.span_kernel.jacobian_entries`).
 
     Attributes
     ----------
@@ -49,11 +53,12 @@ class SpanBands:
         Sub- and super-diagonals of the node-major force Jacobian.
     """
 
-    def __init__(self, eq: SpanEquations) -> None:
+    def __init__(self, eq: SpanEquations, entries=None) -> None:
         s = eq.system
         n, free = s.n, s.n_free
         self.eq = eq
         self.dof = s.n_dof
+        self.entries = entries or (lambda y: jacobian_entries(eq, y[:self.dof], y[self.dof:]))
         node_major = np.arange(self.dof)
         node, chain, axis = node_major // (3 * n), (node_major // 3) % n, node_major % 3
         self.order = (chain * free + node) * 3 + axis
@@ -80,7 +85,7 @@ class SpanBands:
     def jacobian(self, y: np.ndarray) -> "BandedJacobian":
         """A and B of the Jacobian at state y, in band storage."""
         dof, size = self.dof, self.factor_rows * self.dof
-        kq, kv = jacobian_entries(self.eq, y[:dof], y[dof:])
+        kq, kv = self.entries(y)
         stiffness = np.bincount(self.stiffness_position, weights=self.stiffness_mass * kq,
                                 minlength=size)
         damping = self.damping_mass * kv
@@ -160,16 +165,19 @@ class BandedRadau(Radau):
     banded_solve : callable, optional
         ``(BandedFactor, b) -> x`` in place of :meth:`BandedFactor.solve`
         (:func:`reference.span_kernel.banded_solve`, the same solve compiled).
+    jacobian_entries : callable, optional
+        ``y -> (dF/dq, dF/dv)`` in place of :func:`reference.span_ode.jacobian_entries`
+        (:func:`reference.span_kernel.jacobian_entries`, the same entries compiled).
     **options
         rtol, atol, max_step, first_step as for Radau.
     """
 
     def __init__(self, fun, t0, y0, t_bound, *, equations: SpanEquations, banded_solve=None,
-                 **options) -> None:
+                 jacobian_entries=None, **options) -> None:
         # Radau's own set-up evaluates (and counts) the analytic Jacobian at y0 once.
         super().__init__(fun, t0, y0, t_bound, jac=lambda t, y: jacobian(t, y, equations),
                          **options)
-        bands = SpanBands(equations)
+        bands = SpanBands(equations, jacobian_entries)
 
         def jac(t, y, _=None):
             self.njev += 1

@@ -127,6 +127,120 @@ def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stif
     return out
 
 
+@njit(cache=True)
+def _element_block(k, c, row, stiffness, damping, force, d0, d1, d2, length, r0, r1, r2):
+    """Row ``row`` of the element blocks K and C (:func:`reference.span_ode._element_blocks`):
+    K = F' e e^T + c e ((I - e e^T) dv)^T / length + F (I - e e^T) / length, C = c e e^T, for
+    the difference vector d = length e and relative velocity r = dv."""
+    e = (d0 / length, d1 / length, d2 / length)
+    dv = (r0, r1, r2)
+    along = e[0] * r0 + e[1] * r1 + e[2] * r2
+    for i in range(3):
+        for j in range(3):
+            eet = e[i] * e[j]
+            across = dv[j] - e[j] * along
+            proj = (1.0 if i == j else 0.0) - eet
+            k[row, 3 * i + j] = (stiffness * eet + damping / length * e[i] * across
+                                 + force / length * proj)
+            c[row, 3 * i + j] = damping * eet
+
+
+@njit(cache=True)
+def _jacobian_entries(y, gather_q, sign_q, gather_v, sign_v, static, stations, members,
+                      rest_length, member_scale, link_stiffness, link_length, link_damping,
+                      tension_only, spacer_damping, critical_elongation, spacer_cubic,
+                      spacer_offset, spacer_stiffness, string_nodes, string_anchor,
+                      string_length, string_stiffness, gravity_force, viscous, aero, inv_mass):
+    """:func:`reference.span_ode.jacobian_entries` as loops: every element's 3x3 blocks in the
+    patterns' order (links chain-major, members station-major, strings chain-major), then the
+    signed entries the gathers pick, and the cable damping's diagonal [N/m], [N s/m]."""
+    n, nodes, _ = static.shape
+    free = nodes - 2
+    dof = n * free * 3
+    n_links, n_members, n_strings = n * (nodes - 1), stations.shape[0] * members.shape[0], \
+        n * string_nodes.shape[0]
+    k = np.zeros((n_links + n_members + n_strings, 9))
+    c = np.zeros((n_links + n_members + n_strings, 9))
+    row = 0
+    for ch in range(n):
+        for j in range(nodes - 1):
+            # Node j to node j + 1 (positions first, as the numpy path rounds them).
+            s0, s1, s2 = static[ch, j, 0], static[ch, j, 1], static[ch, j, 2]
+            e0, e1, e2 = static[ch, j + 1, 0], static[ch, j + 1, 1], static[ch, j + 1, 2]
+            r0 = r1 = r2 = 0.0
+            if j >= 1:
+                i = (ch * free + j - 1) * 3
+                s0 += y[i]
+                s1 += y[i + 1]
+                s2 += y[i + 2]
+                r0 -= y[dof + i]
+                r1 -= y[dof + i + 1]
+                r2 -= y[dof + i + 2]
+            if j < free:
+                i = (ch * free + j) * 3
+                e0 += y[i]
+                e1 += y[i + 1]
+                e2 += y[i + 2]
+                r0 += y[dof + i]
+                r1 += y[dof + i + 1]
+                r2 += y[dof + i + 2]
+            d0, d1, d2 = e0 - s0, e1 - s1, e2 - s2
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if not tension_only or length > link_length:  # a slack link: no spring, no dashpot
+                rate = (d0 * r0 + d1 * r1 + d2 * r2) / length
+                tension = link_stiffness * (length - link_length) + link_damping * rate
+                _element_block(k, c, row, link_stiffness, link_damping, tension, d0, d1, d2,
+                               length, r0, r1, r2)
+            row += 1
+    for st in range(stations.shape[0]):
+        node = stations[st]
+        for m in range(members.shape[0]):
+            a, b = members[m, 0], members[m, 1]
+            ia, ib = (a * free + node - 1) * 3, (b * free + node - 1) * 3
+            d0 = (static[b, node, 0] + y[ib]) - (static[a, node, 0] + y[ia])
+            d1 = (static[b, node, 1] + y[ib + 1]) - (static[a, node, 1] + y[ia + 1])
+            d2 = (static[b, node, 2] + y[ib + 2]) - (static[a, node, 2] + y[ia + 2])
+            r0 = y[dof + ib] - y[dof + ia]
+            r1 = y[dof + ib + 1] - y[dof + ia + 1]
+            r2 = y[dof + ib + 2] - y[dof + ia + 2]
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            dl = length - rest_length[m]
+            if abs(dl) < critical_elongation:
+                spring = spacer_cubic * dl * dl * dl
+                tangent = 3.0 * spacer_cubic * dl * dl
+            else:
+                sign = 1.0 if dl > 0.0 else (-1.0 if dl < 0.0 else 0.0)
+                spring = sign * spacer_offset + spacer_stiffness * dl
+                tangent = spacer_stiffness
+            force = (member_scale[m] * spring
+                     + spacer_damping * ((d0 * r0 + d1 * r1 + d2 * r2) / length))
+            _element_block(k, c, row, member_scale[m] * tangent, spacer_damping, force,
+                           d0, d1, d2, length, r0, r1, r2)
+            row += 1
+    for ch in range(n):
+        for j in range(string_nodes.shape[0]):
+            i = (ch * free + string_nodes[j] - 1) * 3
+            d0 = static[ch, string_nodes[j], 0] + y[i] - string_anchor[ch, j, 0]
+            d1 = static[ch, string_nodes[j], 1] + y[i + 1] - string_anchor[ch, j, 1]
+            d2 = static[ch, string_nodes[j], 2] + y[i + 2] - string_anchor[ch, j, 2]
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if length > string_length:  # tension-only, no dashpot
+                _element_block(k, c, row, string_stiffness, 0.0,
+                               string_stiffness * (length - string_length), d0, d1, d2, length,
+                               0.0, 0.0, 0.0)
+            row += 1
+    flat_k, flat_c = k.reshape(-1), c.reshape(-1)
+    kq = np.empty(gather_q.shape[0])
+    for i in range(gather_q.shape[0]):
+        kq[i] = sign_q[i] * flat_k[gather_q[i]]
+    kv = np.empty(gather_v.shape[0] + dof)
+    for i in range(gather_v.shape[0]):
+        kv[i] = sign_v[i] * flat_c[gather_v[i]]
+    for i in range(dof):  # the node dashpot c_1' and the drag's slope 2 c_2' |v|
+        kv[gather_v.shape[0] + i] = -(viscous[i] + 2.0 * aero[i] * abs(y[dof + i]))
+    return kq, kv
+
+
 def rhs_arguments(eq: SpanEquations) -> tuple:
     """The arguments of :func:`_span_rhs` after the state, for one phase's system (SI units)."""
     s = eq.system
@@ -165,6 +279,21 @@ def span_rhs(eq: SpanEquations):
         return _span_rhs(y, *arguments)
 
     return f
+
+
+def jacobian_entries(eq: SpanEquations):
+    """``y -> (dF/dq, dF/dv)`` at the Jacobian's fixed entries, as
+    :func:`reference.span_ode.jacobian_entries` gives them for ``(q, v)`` of y, on
+    :func:`_jacobian_entries` [N/m], [N s/m]."""
+    arguments = rhs_arguments(eq)
+    (gather_q, sign_q), (gather_v, sign_v) = eq.stiffness_gather, eq.damping_gather
+    gathers = (np.ascontiguousarray(gather_q, dtype=np.int64), np.ascontiguousarray(sign_q, dtype=float),
+               np.ascontiguousarray(gather_v, dtype=np.int64), np.ascontiguousarray(sign_v, dtype=float))
+
+    def entries(y: np.ndarray):
+        return _jacobian_entries(y, *gathers, *arguments)
+
+    return entries
 
 
 @njit(cache=True)

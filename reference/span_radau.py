@@ -25,11 +25,13 @@ from scipy.integrate._ivp.radau import (C, E, MAX_FACTOR, MIN_FACTOR, MU_COMPLEX
                                         predict_factor)
 
 from reference.span_banded import BandedRadau
-from reference.span_kernel import _collocation, banded_solve, rhs_arguments, solve_arguments
+from reference.span_kernel import (_collocation, banded_solve, jacobian_entries, rhs_arguments,
+                                   solve_arguments)
 
 
 class CompiledRadau(BandedRadau):
-    """:class:`reference.span_banded.BandedRadau` with the compiled solve and Newton iteration.
+    """:class:`reference.span_banded.BandedRadau` with the compiled Jacobian entries, solve
+    and Newton iteration.
 
     Parameters
     ----------
@@ -44,7 +46,7 @@ class CompiledRadau(BandedRadau):
 
     def __init__(self, fun, t0, y0, t_bound, *, equations, **options) -> None:
         super().__init__(fun, t0, y0, t_bound, equations=equations, banded_solve=banded_solve,
-                         **options)
+                         jacobian_entries=jacobian_entries(equations), **options)
         self._rhs_arguments = rhs_arguments(equations)
 
     def collocation(self, t, y, h, Z0, scale, LU_real, LU_complex):

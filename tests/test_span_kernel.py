@@ -3,6 +3,8 @@
 * its forces against the ones assembled element by element from the post-processing helpers
   (``tests/test_span_speed.py``'s independent route) and against the numpy right-hand side, on
   taut and slack states, with and without spacer members, with strings (a section);
+* its Jacobian entries against the numpy ones (the same cases) and against central differences
+  of the compiled right-hand side (a section with slack and taut links, strings and members);
 * its solve of Radau's ``c I - J`` against the full matrix's residual and the numpy banded
   solve (LAPACK), for a real and a complex shift;
 * a whole run with either kernel: the same metrics to far inside the engine bar, the kernel
@@ -22,8 +24,10 @@ from reference import kernels, span_solve  # noqa: E402
 from reference.result import MethodError  # noqa: E402
 from reference.scene import preset  # noqa: E402
 from reference.span_banded import SpanBands  # noqa: E402
-from reference.span_kernel import _band_lu_solve, banded_solve, span_rhs  # noqa: E402
+from reference.span_kernel import (_band_lu_solve, banded_solve, jacobian_entries,  # noqa: E402
+                                   span_rhs)
 from reference.span_ode import SpanEquations, jacobian, rhs  # noqa: E402
+from reference.span_ode import jacobian_entries as numpy_jacobian_entries  # noqa: E402
 from reference.span_system import build_span  # noqa: E402
 from test_span_speed import (SCENES, _forces_from_helpers, _state, _system,  # noqa: E402
                              element_case, element_cases)
@@ -42,6 +46,44 @@ def test_compiled_forces_match_the_element_helpers(name, scale, members):
     expected = _forces_from_helpers(eq, q, v) * eq.inv_mass
     assert np.all(np.abs(got[dof:] - expected) < 1e-12 * round_off)
     assert np.all(np.abs(got[dof:] - rhs(0.0, y, eq)[dof:]) < 1e-13 * round_off)
+
+
+@element_cases
+def test_compiled_jacobian_entries_match_the_numpy_ones(name, scale, members):
+    system, eq, y, tension = element_case(name, scale, members)
+    dof = system.n_dof
+    got_q, got_v = jacobian_entries(eq)(y)
+    expected_q, expected_v = numpy_jacobian_entries(eq, y[:dof], y[dof:])
+    assert got_q.shape == expected_q.shape and got_v.shape == expected_v.shape
+    # Entries are link stiffnesses (EA / l_0, ~1e7 N/m) and tension / length terms: round-off
+    # of the largest entry.
+    np.testing.assert_allclose(got_q, expected_q, rtol=0, atol=1e-12 * np.abs(expected_q).max())
+    np.testing.assert_allclose(got_v, expected_v, rtol=0, atol=1e-12 * np.abs(expected_v).max())
+
+
+def test_compiled_jacobian_matches_central_differences_of_the_compiled_forces():
+    # A section: links taut and slack, strings, members inside and past their critical
+    # elongation; the Jacobian from the compiled entries against differences of the compiled
+    # right-hand side (an independent route through the same forces).
+    system = _system("section")
+    eq = SpanEquations(system)
+    f = span_rhs(eq)
+    dof = system.n_dof
+    rng = np.random.default_rng(11)
+    y = np.concatenate([rng.normal(0.0, 0.02, dof), rng.normal(0.0, 0.3, dof)])
+    got_q, got_v = jacobian_entries(eq)(y)
+    (rows_q, cols_q), (rows_v, cols_v) = eq.stiffness_entries, eq.damping_entries
+    exact = np.zeros((dof, 2 * dof))
+    np.add.at(exact, (rows_q, cols_q), got_q)
+    np.add.at(exact, (rows_v, dof + cols_v), got_v)
+    exact *= eq.inv_mass[:, None]
+    numeric = np.empty_like(exact)
+    h = 1e-7
+    for k in range(2 * dof):
+        step = np.zeros(2 * dof)
+        step[k] = h
+        numeric[:, k] = (f(0.0, y + step)[dof:] - f(0.0, y - step)[dof:]) / (2 * h)
+    assert np.max(np.abs(exact - numeric)) < 1e-7 * np.max(np.abs(numeric))
 
 
 @pytest.mark.parametrize("name", list(SCENES))

@@ -1,7 +1,8 @@
 """The compiled Newton iteration of the span's Radau (``reference/span_radau.py``).
 
 * the step: :class:`CompiledRadau`'s copy of scipy's ``Radau._step_impl``, with scipy's own
-  iteration plugged in, steps bit for bit as scipy's Radau (the banded solves the same);
+  iteration plugged in, steps bit for bit as scipy's Radau (the banded solves and Jacobian
+  entries the same compiled ones);
 * the iteration: one compiled call returns what scipy's ``solve_collocation_system`` returns on
   the same arguments (converged, iterations, rate, stages to round-off), on a step it takes, one
   too long for it, and one whose right-hand side is not finite;
@@ -17,7 +18,7 @@ from scipy.integrate._ivp import radau  # noqa: E402
 
 from reference.scene import preset  # noqa: E402
 from reference.span_banded import BandedRadau  # noqa: E402
-from reference.span_kernel import banded_solve, span_rhs  # noqa: E402
+from reference.span_kernel import banded_solve, jacobian_entries, span_rhs  # noqa: E402
 from reference.span_ode import SpanEquations  # noqa: E402
 from reference.span_radau import CompiledRadau  # noqa: E402
 from reference.span_system import build_span  # noqa: E402
@@ -52,7 +53,8 @@ def _run(solver):
 
 
 def test_the_copied_step_steps_as_scipys_radau(equations):
-    scipy_step = _solver(BandedRadau, equations, banded_solve=banded_solve)
+    scipy_step = _solver(BandedRadau, equations, banded_solve=banded_solve,
+                         jacobian_entries=jacobian_entries(equations))
     copied_step = _solver(_ScipyIteration, equations)
     expected, got = _run(scipy_step), _run(copied_step)
     assert len(expected) > 50  # the impact and its rebounds: accepted, rejected, new Jacobians
