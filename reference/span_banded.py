@@ -25,7 +25,10 @@ uses it for ``method="Radau"`` with the analytic Jacobian).  The Jacobian it kee
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+from scipy import sparse
 from scipy.integrate import Radau
 from scipy.linalg import lapack
 
@@ -93,19 +96,29 @@ class SpanBands:
             self, stiffness.reshape((self.factor_rows, dof), order="F"),
             np.bincount(self.damping_position, weights=damping,
                         minlength=size).reshape((self.factor_rows, dof), order="F"),
-            self.damping_pattern.matrix(damping))
+            self.damping_pattern.data(damping))
 
 
 class BandedJacobian:
     """A = M^-1 dF/dq and B = M^-1 dF/dv of one state, node-major: both in LAPACK's gbtrf
-    storage (the LU's fill-in rows zero), B also as a CSR matrix (:class:`SpanBands`)."""
+    storage (the LU's fill-in rows zero), B also as CSR data on ``bands.damping_pattern``
+    (:class:`SpanBands`)."""
 
     def __init__(self, bands: SpanBands, stiffness: np.ndarray, damping: np.ndarray,
-                 damping_matrix) -> None:
+                 damping_data: np.ndarray) -> None:
         self.bands = bands
         self.stiffness = stiffness
         self.damping = damping
-        self.damping_matrix = damping_matrix
+        self.damping_data = damping_data
+
+    @functools.cached_property
+    def damping_matrix(self):
+        """B as a scipy CSR matrix (the numpy solve's product; the compiled solve reads
+        ``damping_data`` and the pattern, and a modal run's thousand Jacobians then build no
+        matrix: 0.1 ms each)."""
+        pattern = self.bands.damping_pattern
+        return sparse.csr_matrix((self.damping_data, pattern.indices, pattern.indptr),
+                                 shape=pattern.shape)
 
     def factor(self, c) -> "BandedFactor":
         """LU of c^2 I - c B - A for a real or complex shift c [1/s]."""

@@ -346,9 +346,11 @@ def _schur_solve(b, c, zero, state_order, state_inverse, indptr, indices, dampin
 
 def solve_arguments(factor) -> tuple:
     """The arguments of :func:`_schur_solve` after the right-hand side, for one factorisation."""
-    bands, damping = factor.jac.bands, factor.jac.damping_matrix
-    return (factor.c, 0.0 * factor.c, bands.state_order, bands.state_inverse, damping.indptr,
-            damping.indices, damping.data, factor.lu, bands.lower, bands.upper, factor.pivots)
+    bands = factor.jac.bands
+    pattern = bands.damping_pattern
+    return (factor.c, 0.0 * factor.c, bands.state_order, bands.state_inverse, pattern.indptr,
+            pattern.indices, factor.jac.damping_data, factor.lu, bands.lower, bands.upper,
+            factor.pivots)
 
 
 def banded_solve(factor, b: np.ndarray) -> np.ndarray:

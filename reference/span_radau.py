@@ -6,7 +6,8 @@ what a span run costs is scipy's Radau itself: its simplified Newton iteration
 right-hand sides and two solves, each a Python call. :class:`CompiledRadau` runs that iteration
 as one compiled call (:func:`reference.span_kernel._collocation`, the same operations in the
 same order) and leaves the rest of the step (the error estimate, the step-size and Jacobian
-decisions, the dense output) to scipy's code.
+decisions) to scipy's code; its dense output is scipy's with less overhead
+(:class:`LeanDenseOutput`), and its Jacobian entries are compiled too.
 
 scipy's ``Radau._step_impl`` calls the iteration as a module function, so
 :meth:`CompiledRadau._step_impl` is that method (scipy 1.17.1, ``scipy/integrate/_ivp/radau.py``,
@@ -21,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate._ivp.common import norm
 from scipy.integrate._ivp.radau import (C, E, MAX_FACTOR, MIN_FACTOR, MU_COMPLEX, MU_REAL,
-                                        NEWTON_MAXITER, TI_COMPLEX, TI_REAL, TI, T,
-                                        predict_factor)
+                                        NEWTON_MAXITER, TI_COMPLEX, TI_REAL, TI, T, P,
+                                        RadauDenseOutput, predict_factor)
 
 from reference.span_banded import BandedRadau
 from reference.span_kernel import (_collocation, banded_solve, jacobian_entries, rhs_arguments,
@@ -64,6 +65,10 @@ class CompiledRadau(BandedRadau):
             solve_arguments(LU_complex))
         self.nfev += evaluations
         return converged, iterations, Z, None if np.isnan(rate) else rate
+
+    def _compute_dense_output(self):
+        """scipy's, as :class:`LeanDenseOutput` (the same interpolant)."""
+        return LeanDenseOutput(self.t_old, self.t, self.y_old, np.dot(self.Z.T, P))
 
     # scipy's Radau._step_impl, unchanged but for the one call marked below (module doc).
     def _step_impl(self):  # noqa: C901 (scipy's structure kept line for line)
@@ -205,3 +210,27 @@ class CompiledRadau(BandedRadau):
         self.sol = self._compute_dense_output()
 
         return step_accepted, message
+
+
+class LeanDenseOutput(RadauDenseOutput):
+    """scipy's ``RadauDenseOutput`` with the powers of x made by multiplication.
+
+    A run calls its interpolants twice a step (the next step's first guess, the output samples),
+    and scipy's builds the powers x, x^2, x^3 with ``np.tile`` and ``np.cumprod``: 46 µs a call
+    of which the arithmetic is a small part. Multiplying in the same order gives the same
+    numbers bit for bit (``tests/test_span_radau.py``).
+    """
+
+    def _call_impl(self, t):
+        x = (t - self.t_old) / self.h
+        p = np.empty((self.order + 1,) + x.shape)
+        p[0] = x
+        for k in range(1, self.order + 1):
+            p[k] = p[k - 1] * x  # as cumprod: ((x x) x)
+        # Here we don't multiply by h, not a mistake (scipy's comment: Q holds it).
+        y = np.dot(self.Q, p)
+        if y.ndim == 2:
+            y += self.y_old[:, None]
+        else:
+            y += self.y_old
+        return y

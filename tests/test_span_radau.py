@@ -6,6 +6,7 @@
 * the iteration: one compiled call returns what scipy's ``solve_collocation_system`` returns on
   the same arguments (converged, iterations, rate, stages to round-off), on a step it takes, one
   too long for it, and one whose right-hand side is not finite;
+* the dense output: the same interpolant as scipy's, bit for bit, at one time and at many;
 * the counts: the right-hand sides of the compiled iteration are counted in ``nfev``.
 """
 
@@ -20,7 +21,7 @@ from reference.scene import preset  # noqa: E402
 from reference.span_banded import BandedRadau  # noqa: E402
 from reference.span_kernel import banded_solve, jacobian_entries, span_rhs  # noqa: E402
 from reference.span_ode import SpanEquations  # noqa: E402
-from reference.span_radau import CompiledRadau  # noqa: E402
+from reference.span_radau import CompiledRadau, LeanDenseOutput  # noqa: E402
 from reference.span_system import build_span  # noqa: E402
 
 
@@ -114,3 +115,15 @@ def test_a_non_finite_right_hand_side_stops_the_iteration(equations):
     lu_complex = solver.lu(radau.MU_COMPLEX / h * solver.I - solver.J)
     converged, iterations, _, rate = solver.collocation(t, y, h, Z0, scale, lu_real, lu_complex)
     assert (converged, iterations, rate) == (False, 1, None)
+
+
+def test_the_lean_dense_output_is_scipys_interpolant(equations):
+    solver = _iteration_cases(equations)
+    lean = solver.sol
+    assert isinstance(lean, LeanDenseOutput)
+    scipy_output = radau.RadauDenseOutput(lean.t_old, lean.t, lean.y_old, lean.Q)
+    inside = lean.t_old + np.array([0.0, 0.3, 0.77, 1.0]) * lean.h
+    beyond = lean.t + radau.C * lean.h  # the next step's first guess extrapolates
+    for t in (inside, beyond, np.float64(inside[1]), inside[2]):
+        np.testing.assert_array_equal(lean(t), scipy_output(t))
+    assert lean(inside[1]).shape == (solver.n,)
