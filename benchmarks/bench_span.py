@@ -8,9 +8,11 @@ medians of ``--repeat`` timed runs after one warm-up:
   (:mod:`reference.span_kernel`, numba) is its default;
 * per engine: one whole run through the harness (``comparison.engines.run``: span statics,
   integration, static solve, metrics), as ``simulate`` and every sweep run it;
-* where the CPU time of one reference run goes, per right-hand side: right-hand sides, Jacobians, factorisations
-  and solves of Radau's linear systems (:mod:`reference.span_banded`), the histories, and the
-  rest (scipy's Radau step, dense output, the stepping loop);
+* where the CPU time of one reference run goes, per kernel: right-hand sides, Jacobians,
+  factorisations and solves of Radau's linear systems (:mod:`reference.span_banded`), with the
+  compiled kernel its Newton iterations (:mod:`reference.span_radau`, their right-hand sides and
+  solves inside) and dense output, the histories, and the rest (scipy's Radau step, the
+  stepping loop);
 * where the time of one multibody run goes: the span statics, the Exudyn build (incl.
   Assemble), the fine phase, the coarse phase, the sensor data -> Trajectory, the static solve;
 * what the integration costs without each of its parts: without sensors, without the
@@ -95,12 +97,17 @@ def _timed_parts(parts):
 def _reference_breakdown(system, t_end, repeat, kernel):
     """Medians over ``repeat`` reference runs of each part's CPU time, and its call count."""
     from reference import span_banded, span_solve as reference_span_solve
+    newton = {}
     if kernel == "numpy":
         rhs, solves = (reference_span_solve, "rhs"), (span_banded.BandedFactor, "solve")
     else:
-        from reference import span_kernel
-        rhs, solves = (span_kernel, "_span_rhs"), (span_kernel, "banded_solve")
-    parts = {"right-hand sides": rhs,
+        # The compiled Newton iteration makes its own right-hand sides and solves inside one
+        # call: the two rows below count only the step's others (f_new, the error estimate).
+        from reference import span_kernel, span_radau
+        rhs, solves = (span_kernel, "_span_rhs"), (span_radau, "banded_solve")
+        newton = {"Newton iterations": (span_radau.CompiledRadau, "collocation"),
+                  "dense output": (span_radau.LeanDenseOutput, "_call_impl")}
+    parts = {"right-hand sides": rhs, **newton,
              "Jacobians": (span_banded.SpanBands, "jacobian"),
              "LU factorisations": (span_banded.BandedJacobian, "factor"),
              "linear solves": solves,

@@ -10,10 +10,11 @@ import importlib.util
 
 KERNELS = ("compiled", "numpy")
 COMPILED_AVAILABLE = importlib.util.find_spec("numba") is not None
-"""Whether the compiled right-hand side and banded solve (:mod:`reference.span_kernel`,
-numba: the ``fast`` extra) can run here."""
+"""Whether the compiled span kernels (:mod:`reference.span_kernel` and
+:mod:`reference.span_radau`, numba: the ``fast`` extra) can run here."""
 DEFAULT_KERNEL = "compiled" if COMPILED_AVAILABLE else "numpy"
-"""The right-hand side and banded solve a span run uses unless told: compiled where numba is
-installed (quad 30 mm, N = 20, 20 s: 0.52 of the numpy run's CPU, 0.56 with modal damping;
-docs/performance.md), else the pure-numpy :func:`reference.span_ode.rhs` and
-:meth:`reference.span_banded.BandedFactor.solve`, which give the same numbers to round-off."""
+"""The kernels a span run uses unless told: compiled where numba is installed (the right-hand
+side, Jacobian entries, banded solve and Radau's Newton iteration; quad 30 mm, N = 20, 20 s:
+0.38 of the numpy run's CPU, 0.37 with modal damping; docs/performance.md), else the pure-numpy
+:func:`reference.span_ode.rhs` and :mod:`reference.span_banded` under scipy's own Radau, which
+give the same numbers to within the integration tolerance."""

@@ -1,20 +1,26 @@
-"""The span's right-hand side and Radau's banded solve compiled by numba (docs/model.md §13, §16).
+"""The span's right-hand side, Jacobian entries, Radau's banded solve and Newton iteration,
+compiled by numba (docs/model.md §13, §16).
 
-:func:`reference.span_ode.rhs` and :meth:`reference.span_banded.BandedFactor.solve` are array
-code whose cost is numpy's per-operation overhead on small arrays (about 30 and a dozen
-operations of 2-3 µs each for 228 coordinates), not their arithmetic. Written as loops and
-compiled (:func:`span_rhs`, :func:`banded_solve`) they cost 7.6 µs instead of 81 µs per
-right-hand side, and a whole reference span run half as much CPU (quad 30 mm, N = 20, 20 s;
-docs/performance.md). This module imports numba and is imported only by a span run made with
-it installed (the ``fast`` extra): :func:`reference.span_solve.solve_span` uses it by default
-when numba can be imported and keeps the numpy code as the other path (``kernel="numpy"``).
-The forces agree to 1e-13 of the largest link tension, the solves to LAPACK's to round-off
-(``tests/test_span_kernel.py``); summed in another order, Radau's step decisions change in
-their last bits, so whole runs differ within the integration tolerance.
+:func:`reference.span_ode.rhs`, :func:`reference.span_ode.jacobian_entries` and
+:meth:`reference.span_banded.BandedFactor.solve` are array code whose cost is numpy's
+per-operation overhead on small arrays (about 30 and a dozen operations of 2-3 µs each for 228
+coordinates), not their arithmetic; scipy's Radau adds a dozen more per Newton iteration.
+Written as loops and compiled (:func:`span_rhs`, :func:`jacobian_entries`,
+:func:`banded_solve`, and :func:`_collocation` for :class:`reference.span_radau.CompiledRadau`)
+a right-hand side costs 7.6 µs instead of 81 µs, and a whole reference span run 0.38 of the
+numpy run's CPU (quad 30 mm, N = 20, 20 s; docs/performance.md). This module imports numba and
+is imported only by a span run made with it installed (the ``fast`` extra):
+:func:`reference.span_solve.solve_span` uses it by default when numba can be imported and keeps
+the numpy code as the other path (``kernel="numpy"``). The forces agree to 1e-13 of the
+largest link tension, the Jacobian entries to 1e-12 of the largest, the solves to LAPACK's to
+round-off (``tests/test_span_kernel.py``, ``tests/test_span_radau.py``); summed in another
+order, Radau's step decisions change in their last bits, so whole runs differ within the
+integration tolerance.
 
-The loops follow :func:`reference.span_ode.nodal_forces` term by term: links (tension-only
-when the system says so), spacer members (the §5 law scaled per member, plus its dashpot),
-suspension strings (tension-only springs), gravity, the node dashpots and the drag on x and z.
+The loops follow :func:`reference.span_ode.nodal_forces` and
+:func:`reference.span_ode._element_blocks` term by term: links (tension-only when the system
+says so), spacer members (the §5 law scaled per member, plus its dashpot), suspension strings
+(tension-only springs), gravity, the node dashpots and the drag on x and z.
 """
 
 from __future__ import annotations

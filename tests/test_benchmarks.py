@@ -75,6 +75,7 @@ def test_bench_span(capsys):
     assert "reference run, numpy right-hand side, where the CPU goes" in out
     # With numba installed the compiled right-hand side is the default, broken down as well.
     assert ("reference run, compiled right-hand side" in out) == COMPILED_AVAILABLE
+    assert ("Newton iterations " in out) == COMPILED_AVAILABLE
     assert all(f"{part} " in out for part in ("right-hand sides", "LU factorisations",
                                                "linear solves", "rest"))
     assert "none of the three" in out
