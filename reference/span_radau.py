@@ -71,7 +71,7 @@ class CompiledRadau(BandedRadau):
         return LeanDenseOutput(self.t_old, self.t, self.y_old, np.dot(self.Z.T, P))
 
     # scipy's Radau._step_impl, unchanged but for the one call marked below (module doc).
-    def _step_impl(self):  # noqa: C901 (scipy's structure kept line for line)
+    def _step_impl(self):
         t = self.t
         y = self.y
         f = self.f
