@@ -163,10 +163,10 @@ def _jacobian_entries(y, gather_q, sign_q, gather_v, sign_v, static, stations, m
     n, nodes, _ = static.shape
     free = nodes - 2
     dof = n * free * 3
-    n_links, n_members, n_strings = n * (nodes - 1), stations.shape[0] * members.shape[0], \
-        n * string_nodes.shape[0]
-    k = np.zeros((n_links + n_members + n_strings, 9))
-    c = np.zeros((n_links + n_members + n_strings, 9))
+    elements = (n * (nodes - 1) + stations.shape[0] * members.shape[0]
+                + n * string_nodes.shape[0])  # links, members, strings
+    k = np.zeros((elements, 9))
+    c = np.zeros((elements, 9))
     row = 0
     for ch in range(n):
         for j in range(nodes - 1):
@@ -293,8 +293,10 @@ def jacobian_entries(eq: SpanEquations):
     :func:`_jacobian_entries` [N/m], [N s/m]."""
     arguments = rhs_arguments(eq)
     (gather_q, sign_q), (gather_v, sign_v) = eq.stiffness_gather, eq.damping_gather
-    gathers = (np.ascontiguousarray(gather_q, dtype=np.int64), np.ascontiguousarray(sign_q, dtype=float),
-               np.ascontiguousarray(gather_v, dtype=np.int64), np.ascontiguousarray(sign_v, dtype=float))
+    gathers = (np.ascontiguousarray(gather_q, dtype=np.int64),
+               np.ascontiguousarray(sign_q, dtype=float),
+               np.ascontiguousarray(gather_v, dtype=np.int64),
+               np.ascontiguousarray(sign_v, dtype=float))
 
     def entries(y: np.ndarray):
         return _jacobian_entries(y, *gathers, *arguments)

@@ -102,7 +102,8 @@ def test_the_compiled_iteration_returns_scipys_answer(equations, stretch, conver
         assert got[3] is None
     else:
         assert got[3] == pytest.approx(expected[3], rel=1e-9)
-    np.testing.assert_allclose(got[2], expected[2], rtol=0, atol=1e-12 * np.max(np.abs(expected[2])))
+    np.testing.assert_allclose(got[2], expected[2], rtol=0,
+                               atol=1e-12 * np.max(np.abs(expected[2])))
 
 
 def test_a_non_finite_right_hand_side_stops_the_iteration(equations):
