@@ -7,6 +7,7 @@
   the same arguments (converged, iterations, rate, stages to round-off), on a step it takes, one
   too long for it, and one whose right-hand side is not finite;
 * the dense output: the same interpolant as scipy's, bit for bit, at one time and at many;
+* one compile: the iteration is only ever called with one memory layout;
 * the counts: the right-hand sides of the compiled iteration are counted in ``nfev``.
 """
 
@@ -128,3 +129,12 @@ def test_the_lean_dense_output_is_scipys_interpolant(equations):
     for t in (inside, beyond, np.float64(inside[1]), inside[2]):
         np.testing.assert_array_equal(lean(t), scipy_output(t))
     assert lean(inside[1]).shape == (solver.n,)
+
+
+def test_the_iteration_is_compiled_for_one_memory_layout(equations):
+    # scipy's first guess is C-ordered before the first step and F-ordered after it; numba
+    # would compile the iteration (7.5 s) once per layout, so it is always passed C-ordered.
+    from reference.span_kernel import _collocation
+    _run(_solver(CompiledRadau, equations))
+    layouts = {str(signature[2]) for signature in _collocation.signatures}
+    assert layouts == {"array(float64, 2d, C)"}
