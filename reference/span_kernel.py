@@ -33,6 +33,64 @@ from numba import njit
 from reference.span_ode import SpanEquations
 
 
+@njit(cache=True, inline="always")
+def _link_vectors(y, static, chain, k, free, dof):
+    """Difference vector d = r_(k+1) - r_k of link k of a chain and its rate dv [m, m/s].
+
+    Nodes 0 and N are the supports, at rest; positions are summed first, then differenced,
+    as the numpy path rounds them.
+    """
+    s0, s1, s2 = static[chain, k, 0], static[chain, k, 1], static[chain, k, 2]
+    e0, e1, e2 = static[chain, k + 1, 0], static[chain, k + 1, 1], static[chain, k + 1, 2]
+    r0 = r1 = r2 = 0.0
+    if k >= 1:
+        i = (chain * free + k - 1) * 3
+        s0 += y[i]
+        s1 += y[i + 1]
+        s2 += y[i + 2]
+        r0 -= y[dof + i]
+        r1 -= y[dof + i + 1]
+        r2 -= y[dof + i + 2]
+    if k < free:
+        i = (chain * free + k) * 3
+        e0 += y[i]
+        e1 += y[i + 1]
+        e2 += y[i + 2]
+        r0 += y[dof + i]
+        r1 += y[dof + i + 1]
+        r2 += y[dof + i + 2]
+    return e0 - s0, e1 - s1, e2 - s2, r0, r1, r2
+
+
+@njit(cache=True, inline="always")
+def _member_vectors(y, static, node, a, b, free, dof):
+    """d = r_b - r_a of the member (a, b) at a station node and its rate dv [m, m/s]."""
+    ia, ib = (a * free + node - 1) * 3, (b * free + node - 1) * 3
+    return ((static[b, node, 0] + y[ib]) - (static[a, node, 0] + y[ia]),
+            (static[b, node, 1] + y[ib + 1]) - (static[a, node, 1] + y[ia + 1]),
+            (static[b, node, 2] + y[ib + 2]) - (static[a, node, 2] + y[ia + 2]),
+            y[dof + ib] - y[dof + ia], y[dof + ib + 1] - y[dof + ia + 1],
+            y[dof + ib + 2] - y[dof + ia + 2])
+
+
+@njit(cache=True, inline="always")
+def _spacer_spring(dl, critical_elongation, spacer_cubic, spacer_offset, spacer_stiffness):
+    """F_s(dl) [N] and dF_s/d(dl) [N/m] of the §5 law, before a member's scale."""
+    if abs(dl) < critical_elongation:
+        return spacer_cubic * dl * dl * dl, 3.0 * spacer_cubic * dl * dl
+    sign = 1.0 if dl > 0.0 else (-1.0 if dl < 0.0 else 0.0)
+    return sign * spacer_offset + spacer_stiffness * dl, spacer_stiffness
+
+
+@njit(cache=True, inline="always")
+def _string_vector(y, static, string_anchor, chain, j, node, free):
+    """d = junction - tower point of string j of a chain [m] (strings have no dashpot)."""
+    i = (chain * free + node - 1) * 3
+    return (static[chain, node, 0] + y[i] - string_anchor[chain, j, 0],
+            static[chain, node, 1] + y[i + 1] - string_anchor[chain, j, 1],
+            static[chain, node, 2] + y[i + 2] - string_anchor[chain, j, 2])
+
+
 @njit(cache=True)
 def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stiffness,
               link_length, link_damping, tension_only, spacer_damping, critical_elongation,
@@ -45,41 +103,23 @@ def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stif
     out = np.empty(2 * dof)
     forces = out[dof:]
     forces[:] = 0.0
-    # Links: link k runs from node k to node k + 1 of its chain (nodes 0 and N are the
-    # supports, at rest); T / length times the difference vector pulls its start node by
-    # +T e and its end node by -T e.
+    # Links: T / length times the difference vector pulls its start node k by +T e and its
+    # end node k + 1 by -T e (the supports take no force here).
     for c in range(n):
         for k in range(nodes - 1):
-            start, end = (c * free + k - 1) * 3, (c * free + k) * 3
-            # Positions first, then their difference, as the numpy path rounds them.
-            s0, s1, s2 = static[c, k, 0], static[c, k, 1], static[c, k, 2]
-            e0, e1, e2 = static[c, k + 1, 0], static[c, k + 1, 1], static[c, k + 1, 2]
-            r0 = r1 = r2 = 0.0
-            if k >= 1:
-                s0 += y[start]
-                s1 += y[start + 1]
-                s2 += y[start + 2]
-                r0 -= y[dof + start]
-                r1 -= y[dof + start + 1]
-                r2 -= y[dof + start + 2]
-            if k < free:
-                e0 += y[end]
-                e1 += y[end + 1]
-                e2 += y[end + 2]
-                r0 += y[dof + end]
-                r1 += y[dof + end + 1]
-                r2 += y[dof + end + 2]
-            d0, d1, d2 = e0 - s0, e1 - s1, e2 - s2
+            d0, d1, d2, r0, r1, r2 = _link_vectors(y, static, c, k, free, dof)
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             if tension_only and length <= link_length:
                 continue
             ratio = (link_stiffness * (length - link_length)
                      + link_damping * ((d0 * r0 + d1 * r1 + d2 * r2) / length)) / length
             if k >= 1:
+                start = (c * free + k - 1) * 3
                 forces[start] += ratio * d0
                 forces[start + 1] += ratio * d1
                 forces[start + 2] += ratio * d2
             if k < free:
+                end = (c * free + k) * 3
                 forces[end] -= ratio * d0
                 forces[end + 1] -= ratio * d1
                 forces[end + 2] -= ratio * d2
@@ -89,22 +129,13 @@ def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stif
         node = stations[s]
         for m in range(members.shape[0]):
             a, b = members[m, 0], members[m, 1]
-            ia, ib = (a * free + node - 1) * 3, (b * free + node - 1) * 3
-            d0 = (static[b, node, 0] + y[ib]) - (static[a, node, 0] + y[ia])
-            d1 = (static[b, node, 1] + y[ib + 1]) - (static[a, node, 1] + y[ia + 1])
-            d2 = (static[b, node, 2] + y[ib + 2]) - (static[a, node, 2] + y[ia + 2])
-            r0 = y[dof + ib] - y[dof + ia]
-            r1 = y[dof + ib + 1] - y[dof + ia + 1]
-            r2 = y[dof + ib + 2] - y[dof + ia + 2]
+            d0, d1, d2, r0, r1, r2 = _member_vectors(y, static, node, a, b, free, dof)
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            dl = length - rest_length[m]
-            if abs(dl) < critical_elongation:
-                spring = spacer_cubic * dl * dl * dl
-            else:
-                sign = 1.0 if dl > 0.0 else (-1.0 if dl < 0.0 else 0.0)
-                spring = sign * spacer_offset + spacer_stiffness * dl
+            spring, _ = _spacer_spring(length - rest_length[m], critical_elongation,
+                                       spacer_cubic, spacer_offset, spacer_stiffness)
             pull = (member_scale[m] * spring
                     + spacer_damping * ((d0 * r0 + d1 * r1 + d2 * r2) / length)) / length
+            ia, ib = (a * free + node - 1) * 3, (b * free + node - 1) * 3
             forces[ia] += pull * d0
             forces[ia + 1] += pull * d1
             forces[ia + 2] += pull * d2
@@ -115,21 +146,20 @@ def _span_rhs(y, static, stations, members, rest_length, member_scale, link_stif
     for c in range(n):
         for j in range(string_nodes.shape[0]):
             node = string_nodes[j]
-            i = (c * free + node - 1) * 3
-            d0 = static[c, node, 0] + y[i] - string_anchor[c, j, 0]
-            d1 = static[c, node, 1] + y[i + 1] - string_anchor[c, j, 1]
-            d2 = static[c, node, 2] + y[i + 2] - string_anchor[c, j, 2]
+            d0, d1, d2 = _string_vector(y, static, string_anchor, c, j, node, free)
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             if length <= string_length:
                 continue
             ratio = string_stiffness * (length - string_length) / length
+            i = (c * free + node - 1) * 3
             forces[i] -= ratio * d0
             forces[i + 1] -= ratio * d1
             forces[i + 2] -= ratio * d2
     for i in range(dof):
         v = y[dof + i]
         out[i] = v
-        forces[i] = (forces[i] + gravity_force[i] - (viscous[i] + aero[i] * abs(v)) * v) * inv_mass[i]
+        forces[i] = ((forces[i] + gravity_force[i] - (viscous[i] + aero[i] * abs(v)) * v)
+                     * inv_mass[i])
     return out
 
 
@@ -170,27 +200,7 @@ def _jacobian_entries(y, gather_q, sign_q, gather_v, sign_v, static, stations, m
     row = 0
     for ch in range(n):
         for j in range(nodes - 1):
-            # Node j to node j + 1 (positions first, as the numpy path rounds them).
-            s0, s1, s2 = static[ch, j, 0], static[ch, j, 1], static[ch, j, 2]
-            e0, e1, e2 = static[ch, j + 1, 0], static[ch, j + 1, 1], static[ch, j + 1, 2]
-            r0 = r1 = r2 = 0.0
-            if j >= 1:
-                i = (ch * free + j - 1) * 3
-                s0 += y[i]
-                s1 += y[i + 1]
-                s2 += y[i + 2]
-                r0 -= y[dof + i]
-                r1 -= y[dof + i + 1]
-                r2 -= y[dof + i + 2]
-            if j < free:
-                i = (ch * free + j) * 3
-                e0 += y[i]
-                e1 += y[i + 1]
-                e2 += y[i + 2]
-                r0 += y[dof + i]
-                r1 += y[dof + i + 1]
-                r2 += y[dof + i + 2]
-            d0, d1, d2 = e0 - s0, e1 - s1, e2 - s2
+            d0, d1, d2, r0, r1, r2 = _link_vectors(y, static, ch, j, free, dof)
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             if not tension_only or length > link_length:  # a slack link: no spring, no dashpot
                 rate = (d0 * r0 + d1 * r1 + d2 * r2) / length
@@ -201,23 +211,11 @@ def _jacobian_entries(y, gather_q, sign_q, gather_v, sign_v, static, stations, m
     for st in range(stations.shape[0]):
         node = stations[st]
         for m in range(members.shape[0]):
-            a, b = members[m, 0], members[m, 1]
-            ia, ib = (a * free + node - 1) * 3, (b * free + node - 1) * 3
-            d0 = (static[b, node, 0] + y[ib]) - (static[a, node, 0] + y[ia])
-            d1 = (static[b, node, 1] + y[ib + 1]) - (static[a, node, 1] + y[ia + 1])
-            d2 = (static[b, node, 2] + y[ib + 2]) - (static[a, node, 2] + y[ia + 2])
-            r0 = y[dof + ib] - y[dof + ia]
-            r1 = y[dof + ib + 1] - y[dof + ia + 1]
-            r2 = y[dof + ib + 2] - y[dof + ia + 2]
+            d0, d1, d2, r0, r1, r2 = _member_vectors(y, static, node, members[m, 0],
+                                                     members[m, 1], free, dof)
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            dl = length - rest_length[m]
-            if abs(dl) < critical_elongation:
-                spring = spacer_cubic * dl * dl * dl
-                tangent = 3.0 * spacer_cubic * dl * dl
-            else:
-                sign = 1.0 if dl > 0.0 else (-1.0 if dl < 0.0 else 0.0)
-                spring = sign * spacer_offset + spacer_stiffness * dl
-                tangent = spacer_stiffness
+            spring, tangent = _spacer_spring(length - rest_length[m], critical_elongation,
+                                             spacer_cubic, spacer_offset, spacer_stiffness)
             force = (member_scale[m] * spring
                      + spacer_damping * ((d0 * r0 + d1 * r1 + d2 * r2) / length))
             _element_block(k, c, row, member_scale[m] * tangent, spacer_damping, force,
@@ -225,10 +223,7 @@ def _jacobian_entries(y, gather_q, sign_q, gather_v, sign_v, static, stations, m
             row += 1
     for ch in range(n):
         for j in range(string_nodes.shape[0]):
-            i = (ch * free + string_nodes[j] - 1) * 3
-            d0 = static[ch, string_nodes[j], 0] + y[i] - string_anchor[ch, j, 0]
-            d1 = static[ch, string_nodes[j], 1] + y[i + 1] - string_anchor[ch, j, 1]
-            d2 = static[ch, string_nodes[j], 2] + y[i + 2] - string_anchor[ch, j, 2]
+            d0, d1, d2 = _string_vector(y, static, string_anchor, ch, j, string_nodes[j], free)
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             if length > string_length:  # tension-only, no dashpot
                 _element_block(k, c, row, string_stiffness, 0.0,
