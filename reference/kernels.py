@@ -1,4 +1,4 @@
-"""Which right-hand side a span run uses: the compiled one where numba is installed.
+"""Which kernels a span run uses: the compiled ones where numba is installed.
 
 Found without importing numba (0.5 s) or any solver, so that the store can key a record by it
 (:func:`comparison.store.code_version`) and a lumped run pays nothing for it.

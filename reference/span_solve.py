@@ -114,9 +114,11 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
     max_step : float
         Largest step [s].
     kernel : {"compiled", "numpy"}
-        The right-hand side and Radau's banded solve: :mod:`reference.span_kernel` (needs
-        numba) or :func:`reference.span_ode.rhs` and :mod:`reference.span_banded`'s own;
-        default :data:`reference.kernels.DEFAULT_KERNEL`.
+        The right-hand side and, for Radau with the analytic Jacobian, its Jacobian entries,
+        banded solves and Newton iteration: :mod:`reference.span_kernel` and
+        :mod:`reference.span_radau` (need numba), or :func:`reference.span_ode.rhs` and
+        :mod:`reference.span_banded`'s own under scipy's Radau; default
+        :data:`reference.kernels.DEFAULT_KERNEL`.
 
     Returns
     -------
