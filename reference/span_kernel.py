@@ -277,7 +277,9 @@ def span_rhs(eq: SpanEquations):
     arguments = rhs_arguments(eq)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
-        return _span_rhs(y, *arguments)
+        # A phase's first state is a row of the previous phase's history, not contiguous:
+        # one layout, so numba compiles the kernel once, not once per layout.
+        return _span_rhs(np.ascontiguousarray(y), *arguments)
 
     return f
 
@@ -294,7 +296,7 @@ def jacobian_entries(eq: SpanEquations):
                np.ascontiguousarray(sign_v, dtype=float))
 
     def entries(y: np.ndarray):
-        return _jacobian_entries(y, *gathers, *arguments)
+        return _jacobian_entries(np.ascontiguousarray(y), *gathers, *arguments)  # as in f
 
     return entries
 

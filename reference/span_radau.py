@@ -60,9 +60,10 @@ class CompiledRadau(BandedRadau):
             (converged, iterations, Z (3, n), rate or None).
         """
         # Z0 is F-ordered after a step (scipy's ``sol(...).T - y``) and C-ordered before the
-        # first: one layout, so numba compiles the iteration once (7.5 s), not twice.
+        # first, and a phase's first y is a row of the history before it: one layout each, so
+        # numba compiles the iteration once (7.5 s), not once per layout.
         converged, iterations, Z, rate, evaluations = _collocation(
-            y, h, np.ascontiguousarray(Z0), scale, self.newton_tol, T, TI, TI_REAL, TI_COMPLEX, MU_REAL, MU_COMPLEX,
+            np.ascontiguousarray(y), h, np.ascontiguousarray(Z0), scale, self.newton_tol, T, TI, TI_REAL, TI_COMPLEX, MU_REAL, MU_COMPLEX,
             NEWTON_MAXITER, self._rhs_arguments, solve_arguments(LU_real),
             solve_arguments(LU_complex))
         self.nfev += evaluations

@@ -7,7 +7,8 @@
   the same arguments (converged, iterations, rate, stages to round-off), on a step it takes, one
   too long for it, and one whose right-hand side is not finite;
 * the dense output: the same interpolant as scipy's, bit for bit, at one time and at many;
-* one compile: the iteration is only ever called with one memory layout;
+* one compile: the kernels are only ever called with one memory layout, also in a run of
+  several phases;
 * the counts: the right-hand sides of the compiled iteration are counted in ``nfev``.
 """
 
@@ -131,10 +132,23 @@ def test_the_lean_dense_output_is_scipys_interpolant(equations):
     assert lean(inside[1]).shape == (solver.n,)
 
 
-def test_the_iteration_is_compiled_for_one_memory_layout(equations):
-    # scipy's first guess is C-ordered before the first step and F-ordered after it; numba
-    # would compile the iteration (7.5 s) once per layout, so it is always passed C-ordered.
-    from reference.span_kernel import _collocation
-    _run(_solver(CompiledRadau, equations))
-    layouts = {str(signature[2]) for signature in _collocation.signatures}
+def test_the_kernels_are_compiled_for_one_memory_layout():
+    # scipy's first guess is C-ordered before the first step and F-ordered after it, and a
+    # phase's first state is a row of the history before it; numba would compile each kernel
+    # (the iteration: 7.5 s) once per layout, so they are always passed C-ordered. A wave that
+    # releases the ice span by span runs in phases (docs/model.md §16).
+    from reference import span_kernel
+    from reference.scene import Scene
+    from reference.span_solve import solve_span
+    system = build_span(Scene("twin", {
+        "model.formulation": "span", "span.segments": 8, "section.spans": 3,
+        "section.insulator_length": 3.0, "shedding.mode": "propagating",
+        "shedding.speed": 100.0}))
+    run = solve_span(system, t_end=1.0)
+    assert run.status.ok and run.settings["release_instants"] >= 2
+    for kernel in (span_kernel._span_rhs, span_kernel._jacobian_entries,
+                   span_kernel._collocation):
+        assert {str(signature[0]) for signature in kernel.signatures} == {
+            "array(float64, 1d, C)"}, kernel
+    layouts = {str(signature[2]) for signature in span_kernel._collocation.signatures}
     assert layouts == {"array(float64, 2d, C)"}
