@@ -376,13 +376,18 @@ def _collocation(y, h, Z0, scale, tol, T, TI, TI_REAL, TI_COMPLEX, mu_real, mu_c
     n = y.shape[0]
     m_real = mu_real / h
     m_complex = mu_complex / h
+    # Element by element, not as array expressions: the same operations in the same order
+    # (the same bits), and numba need not compile the broadcasting's shape checks and their
+    # error messages, most of this function's compile time.
     W = np.zeros((3, n))
     for k in range(3):
         for i in range(3):
-            W[k] += TI[k, i] * Z0[i]
+            for j in range(n):
+                W[k, j] += TI[k, i] * Z0[i, j]
     Z = Z0.copy()
     F = np.empty((3, n))
     dW = np.empty((3, n))
+    stage = np.empty(n)
     dW_norm_old = -1.0  # none yet
     rate = np.nan       # none yet
     converged = False
@@ -390,10 +395,16 @@ def _collocation(y, h, Z0, scale, tol, T, TI, TI_REAL, TI_COMPLEX, mu_real, mu_c
     iterations = 0
     for k in range(max_iterations):
         iterations = k + 1
+        finite = True
         for i in range(3):  # the span's forces do not depend on t: its stage times unused
-            F[i] = _span_rhs(y + Z[i], *rhs_args)
+            for j in range(n):
+                stage[j] = y[j] + Z[i, j]
+            f = _span_rhs(stage, *rhs_args)
+            for j in range(n):
+                F[i, j] = f[j]
+                finite = finite and math.isfinite(f[j])
         evaluations += 3
-        if not np.all(np.isfinite(F)):
+        if not finite:
             break
         f_real = np.empty(n)
         f_complex = np.empty(n, dtype=np.complex128)
@@ -417,9 +428,12 @@ def _collocation(y, h, Z0, scale, tol, T, TI, TI_REAL, TI_COMPLEX, mu_real, mu_c
         if not np.isnan(rate) and (
                 rate >= 1 or rate ** (max_iterations - k) / (1 - rate) * dW_norm > tol):
             break
-        W += dW
         for i in range(3):
-            Z[i] = T[i, 0] * W[0] + T[i, 1] * W[1] + T[i, 2] * W[2]
+            for j in range(n):
+                W[i, j] += dW[i, j]
+        for i in range(3):
+            for j in range(n):
+                Z[i, j] = T[i, 0] * W[0, j] + T[i, 1] * W[1, j] + T[i, 2] * W[2, j]
         if dW_norm == 0 or not np.isnan(rate) and rate / (1 - rate) * dW_norm < tol:
             converged = True
             break
