@@ -47,9 +47,15 @@ class SpanFrameEquations:
     ----------
     system : SpanFrameSystem
         With the node values of the phase it integrates (:meth:`SpanFrameSystem.at`).
+    kernel : {"numpy", "compiled"}
+        The chains' forces of the integrators' path (:func:`accelerations`):
+        :func:`reference.span_ode.nodal_forces`, or the span's compiled right-hand side
+        (:func:`reference.span_kernel.chain_forces`, numba); the same forces to round-off.
+        The array forms (statics, histories) are numpy's either way.
     """
 
     system: SpanFrameSystem
+    kernel: str = "numpy"
 
     def __post_init__(self) -> None:
         s = self.system
@@ -78,6 +84,11 @@ class SpanFrameEquations:
         # on floats.
         setattr_(self, "node_buffers", (np.zeros(chains.n_dof), np.zeros(chains.n_dof)))
         setattr_(self, "stations", FrameStations(self))
+        if self.kernel == "compiled":
+            from reference.span_kernel import chain_forces  # imports numba, as span runs do
+            setattr_(self, "chain_forces", chain_forces(eq))
+        else:
+            setattr_(self, "chain_forces", lambda q, v: nodal_forces(eq, q, v))
 
     def split(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(kept coordinates (..., n_kept), frame coordinates (..., S, n+3)) of a minimal vector."""
@@ -126,7 +137,7 @@ def accelerations(eqf: SpanFrameEquations, q: np.ndarray, u: np.ndarray) -> np.n
     q_full, v_full = eqf.node_buffers
     q_full[eqf.kept], v_full[eqf.kept] = q[:eqf.n_kept], u[:eqf.n_kept]
     eqf.stations.place(q.tolist(), u.tolist(), q_full, v_full)
-    force = nodal_forces(eqf.chain_equations, q_full, v_full)
+    force = eqf.chain_forces(q_full, v_full)
     return np.concatenate([force[eqf.kept] * eqf.inv_mass_kept,
                            eqf.stations.accelerations(force)])
 

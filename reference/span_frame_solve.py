@@ -33,8 +33,9 @@ from reference.span_frame_ode import (SpanFrameEquations, chain_state, clamp_for
                                       hinge_histories, jacobian_sparsity, rhs, static_residual)
 from reference.span_frame_system import SpanFrameSystem, span_frame_sample_times
 from reference.span_ode import SpanEquations, link_histories
-from reference.span_solve import (DEFAULT_METHOD, STATIC_FORCE_TOLERANCE_N, check_method,
-                                  check_tolerances, integrate_phases)
+from reference.kernels import DEFAULT_KERNEL
+from reference.span_solve import (DEFAULT_METHOD, STATIC_FORCE_TOLERANCE_N, check_kernel,
+                                  check_method, check_tolerances, integrate_phases)
 
 DEFAULT_RTOL = 1e-7
 """Default relative tolerance [-], the lumped frame's: the span's 1e-5 (chosen for the bars)
@@ -85,7 +86,7 @@ def _forces_of(eqf: SpanFrameEquations):
 def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
                      rtol: float | None = None, atol: float | None = None,
                      t_end: float = 60.0, timeout: float | None = None,
-                     max_step: float = np.inf) -> Trajectory:
+                     max_step: float = np.inf, kernel: str = DEFAULT_KERNEL) -> Trajectory:
     """Integrate the span with frames from its release (docs/model.md §13, §15, §16).
 
     Parameters
@@ -101,6 +102,9 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
         Wall-clock limit [s].
     max_step : float
         Largest step [s].
+    kernel : {"compiled", "numpy"}
+        The chains' forces in the right-hand side (:class:`SpanFrameEquations`); default
+        :data:`reference.kernels.DEFAULT_KERNEL`, as the span's.
 
     Returns
     -------
@@ -109,10 +113,11 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
     """
     solver_class, implicit = check_method(method, "fd")
     rtol, atol = check_tolerances(rtol, atol, t_end, DEFAULT_RTOL)
+    check_kernel(kernel)
     k = SpanFrameEquations(system).n_minimal
 
     def phase(t0: float):
-        eqf = SpanFrameEquations(system.at(t0))
+        eqf = SpanFrameEquations(system.at(t0), kernel)
         sparse = implicit and method != "LSODA"      # LSODA takes no pattern
         return (solver_class, lambda t, y, eqf=eqf: rhs(t, y, eqf),
                 {"jac_sparsity": jacobian_sparsity(eqf)} if sparse else {})
@@ -134,7 +139,7 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
     settings = {"rtol": rtol, "atol": atol, "t_end": t_end,
                 "jacobian": "fd" if implicit else None,
                 "max_step": None if np.isinf(max_step) else max_step,
-                "segments": system.segments}
+                "segments": system.segments, "kernel": kernel}
     releases = system.release_instants(t_end)
     if releases:
         settings["release_instants"] = len(releases)

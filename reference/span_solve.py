@@ -164,14 +164,20 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
 def _right_hand_side(kernel: str):
     """``eq -> f(t, y)`` of the chosen right-hand side (module docstring of
     :mod:`reference.span_kernel`); a kernel that cannot run here is refused."""
-    if kernel not in KERNELS:
-        raise MethodError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+    check_kernel(kernel)
     if kernel == "numpy":
         return lambda eq: (lambda t, y, eq=eq: rhs(t, y, eq))
-    if not COMPILED_AVAILABLE:
-        raise MethodError("kernel = 'compiled': needs numba (pip install \"spacer-xcheck[fast]\")")
     from reference.span_kernel import span_rhs  # imports numba: only a span run pays for it
     return span_rhs
+
+
+def check_kernel(kernel: str) -> None:
+    """MethodError unless ``kernel`` is one of :data:`reference.kernels.KERNELS` that can run
+    here (the compiled one needs numba)."""
+    if kernel not in KERNELS:
+        raise MethodError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+    if kernel == "compiled" and not COMPILED_AVAILABLE:
+        raise MethodError("kernel = 'compiled': needs numba (pip install \"spacer-xcheck[fast]\")")
 
 
 def check_tolerances(rtol: float | None, atol: float | None, t_end: float,

@@ -7,8 +7,10 @@
   of the compiled right-hand side (a section with slack and taut links, strings and members);
 * its solve of Radau's ``c I - J`` against the full matrix's residual and the numpy banded
   solve (LAPACK), for a real and a complex shift;
-* a whole run with either kernel: the same metrics to far inside the engine bar, the kernel
-  recorded in the run's settings;
+* the chains' forces of the span with frames (the right-hand side with unit masses) against
+  the element helpers and the numpy nodal forces;
+* a whole run with either kernel, of the span and of the span with frames: the same metrics to
+  far inside the engine bar, the kernel recorded in the run's settings;
 * the choice: an unknown kernel and a compiled one without numba are refused, and the store
   never mixes records made with the two.
 """
@@ -24,9 +26,11 @@ from reference import kernels, span_solve  # noqa: E402
 from reference.result import MethodError  # noqa: E402
 from reference.scene import preset  # noqa: E402
 from reference.span_banded import SpanBands  # noqa: E402
-from reference.span_kernel import (_band_lu_solve, banded_solve, jacobian_entries,  # noqa: E402
-                                   span_rhs)
-from reference.span_ode import SpanEquations, jacobian, rhs  # noqa: E402
+from reference.span_frame_solve import solve_span_frame  # noqa: E402
+from reference.span_frame_system import build_span_frame  # noqa: E402
+from reference.span_kernel import (_band_lu_solve, banded_solve, chain_forces,  # noqa: E402
+                                   jacobian_entries, span_rhs)
+from reference.span_ode import SpanEquations, jacobian, nodal_forces, rhs  # noqa: E402
 from reference.span_ode import jacobian_entries as numpy_jacobian_entries  # noqa: E402
 from reference.span_system import build_span  # noqa: E402
 from test_span_speed import (SCENES, _forces_from_helpers, _state, _system,  # noqa: E402
@@ -46,6 +50,19 @@ def test_compiled_forces_match_the_element_helpers(name, scale, members):
     expected = _forces_from_helpers(eq, q, v) * eq.inv_mass
     assert np.all(np.abs(got[dof:] - expected) < 1e-12 * round_off)
     assert np.all(np.abs(got[dof:] - rhs(0.0, y, eq)[dof:]) < 1e-13 * round_off)
+
+
+@element_cases
+def test_compiled_chain_forces_are_the_nodal_forces(name, scale, members):
+    # The span with frames takes its chains' forces from the compiled right-hand side with
+    # unit masses: the forces of nodal_forces, to the same round-off as the accelerations.
+    system, eq, y, tension = element_case(name, scale, members)
+    dof = system.n_dof
+    q, v = y[:dof], y[dof:]
+    got = chain_forces(eq)(q, v)
+    assert got.shape == (dof,)
+    assert np.all(np.abs(got - _forces_from_helpers(eq, q, v)) < 1e-12 * tension)
+    assert np.all(np.abs(got - nodal_forces(eq, q, v)) < 1e-13 * tension)
 
 
 @element_cases
@@ -148,13 +165,34 @@ def test_a_run_is_the_same_with_either_kernel():
     assert np.max(np.abs(compiled.coordinates[-1] - numpy_run.coordinates[-1])) < 1e-6
 
 
+def test_a_span_frame_run_is_the_same_with_either_kernel():
+    system = build_span_frame(preset("twin").with_({
+        "ice.thickness": 0.03, "model.formulation": "span", "spacer.model": "frame",
+        "span.segments": 6}))
+    runs = {k: solve_span_frame(system, t_end=0.3, kernel=k) for k in kernels.KERNELS}
+    compiled, numpy_run = runs["compiled"], runs["numpy"]
+    assert compiled.settings["kernel"] == "compiled" and numpy_run.settings["kernel"] == "numpy"
+    assert compiled.status.ok and numpy_run.status.ok
+    # The chains' forces differ in their last bits (the test above), so may Radau's steps:
+    # the clamp forces agree to the integrator's tolerance (rtol 1e-7).
+    peak = np.max(np.abs(numpy_run.member_forces))
+    assert abs(np.max(np.abs(compiled.member_forces)) - peak) < 1e-6 * peak
+    np.testing.assert_allclose(compiled.extras["hinge_rotation_deg"],
+                               numpy_run.extras["hinge_rotation_deg"], rtol=0, atol=1e-5)
+
+
 def test_an_unknown_or_unavailable_kernel_is_refused(monkeypatch):
     system = _system("single")
-    with pytest.raises(MethodError, match="kernel = 'fortran': must be one of compiled, numpy"):
-        span_solve.solve_span(system, t_end=0.01, kernel="fortran")
+    frames = build_span_frame(preset("twin").with_({
+        "model.formulation": "span", "spacer.model": "frame", "span.segments": 4}))
+    for solve, scene in ((span_solve.solve_span, system), (solve_span_frame, frames)):
+        with pytest.raises(MethodError,
+                           match="kernel = 'fortran': must be one of compiled, numpy"):
+            solve(scene, t_end=0.01, kernel="fortran")
     monkeypatch.setattr(span_solve, "COMPILED_AVAILABLE", False)
-    with pytest.raises(MethodError, match=r"needs numba \(pip install"):
-        span_solve.solve_span(system, t_end=0.01, kernel="compiled")
+    for solve, scene in ((span_solve.solve_span, system), (solve_span_frame, frames)):
+        with pytest.raises(MethodError, match=r"needs numba \(pip install"):
+            solve(scene, t_end=0.01, kernel="compiled")
 
 
 def test_records_of_the_two_kernels_never_share_a_key(monkeypatch):
