@@ -89,23 +89,47 @@ def test_the_compiled_iteration_returns_scipys_answer(equations, stretch, conver
     before = solver.nfev
     got = solver.collocation(t, y, h, Z0, scale, lu_real, lu_complex)
     counted = solver.nfev - before
-    calls = []
+    calls, increments = [], []
 
     def fun(t, y):
         calls.append(t)
         return solver.fun_single(t, y)
 
+    def solve_lu(lu, b):
+        increments.append(solver.solve_lu(lu, b))
+        return increments[-1]
+
     expected = radau.solve_collocation_system(fun, t, y, h, Z0, scale, solver.newton_tol,
-                                              lu_real, lu_complex, solver.solve_lu)
+                                              lu_real, lu_complex, solve_lu)
     assert got[:2] == expected[:2]
     assert counted == len(calls) == 3 * expected[1]
     assert got[0] is converges
     if expected[3] is None:
         assert got[3] is None
     else:
-        assert got[3] == pytest.approx(expected[3], rel=1e-9)
+        assert got[3] == pytest.approx(expected[3], rel=_rate_round_off(expected[2], increments,
+                                                                        scale))
     np.testing.assert_allclose(got[2], expected[2], rtol=0,
                                atol=1e-12 * np.max(np.abs(expected[2])))
+
+
+def _rate_round_off(Z, increments, scale):
+    """How far round-off can move the rate ||dW_k|| / ||dW_k-1||, relative.
+
+    Each increment solves for the residual F T^-1 - (mu/h) W, whose terms are of the size of
+    the transformed stages W; the two paths sum them in different orders (BLAS against loops),
+    so an increment carries an error of about n eps (||W|| + ||dW||), n the state's size, and
+    the rate the sum of its two increments' relative errors.  Six iterations in, dW_k is 4e-7
+    of W and the rate differs in its ninth digit between CPUs (1.9e-9 seen on one, < 1e-9 on
+    another); on the step Radau chose it is 1e-12.
+    """
+    def increment_norm(real, complex_):
+        return radau.norm(np.array([real, complex_.real, complex_.imag]) / scale)
+
+    last, before = increment_norm(*increments[-2:]), increment_norm(*increments[-4:-2])
+    w = radau.norm(radau.TI.dot(Z) / scale)
+    n_eps = scale.size * np.finfo(float).eps
+    return n_eps * (2 + w / last + w / before)
 
 
 def test_a_non_finite_right_hand_side_stops_the_iteration(equations):
