@@ -63,9 +63,9 @@ class CompiledRadau(BandedRadau):
         # first, and a phase's first y is a row of the history before it: one layout each, so
         # numba compiles the iteration once (7.5 s), not once per layout.
         converged, iterations, Z, rate, evaluations = _collocation(
-            np.ascontiguousarray(y), h, np.ascontiguousarray(Z0), scale, self.newton_tol, T, TI, TI_REAL, TI_COMPLEX, MU_REAL, MU_COMPLEX,
-            NEWTON_MAXITER, self._rhs_arguments, solve_arguments(LU_real),
-            solve_arguments(LU_complex))
+            np.ascontiguousarray(y), h, np.ascontiguousarray(Z0), scale, self.newton_tol,
+            T, TI, TI_REAL, TI_COMPLEX, MU_REAL, MU_COMPLEX, NEWTON_MAXITER,
+            self._rhs_arguments, solve_arguments(LU_real), solve_arguments(LU_complex))
         self.nfev += evaluations
         return converged, iterations, Z, None if np.isnan(rate) else rate
 
