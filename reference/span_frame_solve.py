@@ -3,8 +3,10 @@
 The ODE of :mod:`reference.span_frame_ode` runs through the span's phase loop
 (:func:`reference.span_solve.integrate_phases`), phase by phase between the release times of docs/model.md
 §16, like :func:`reference.span_solve.solve_span`.  The implicit methods take scipy's
-finite-difference Jacobian on the structural pattern of :func:`reference.span_frame_ode.jacobian_sparsity`
-(LSODA, which takes no pattern, its own dense one).
+finite-difference Jacobian on the structural pattern of :func:`reference.span_frame_ode.jacobian_sparsity`,
+computed on index arrays fixed per phase (:class:`reference.grouped_differences.GroupedDifferences`:
+scipy's Jacobian bit for bit, without its sparse bookkeeping); LSODA, which takes no pattern,
+its own dense one.
 
 Release (§15): the all-iced static equilibrium with the frames' weight is solved first
 (:func:`iced_equilibrium`, a damped Newton on central differences: the hinge law's kink at
@@ -27,6 +29,7 @@ from dataclasses import replace
 import numpy as np
 
 from reference.frame_solve import damped_newton
+from reference.grouped_differences import GroupedDifferences
 from reference.result import StaticResult, StaticSolveError, Trajectory
 from reference.solve import finish_history
 from reference.span_frame_ode import (SpanFrameEquations, chain_state, clamp_forces,
@@ -118,9 +121,10 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
 
     def phase(t0: float):
         eqf = SpanFrameEquations(system.at(t0), kernel)
+        f = lambda t, y, eqf=eqf: rhs(t, y, eqf)  # noqa: E731
         sparse = implicit and method != "LSODA"      # LSODA takes no pattern
-        return (solver_class, lambda t, y, eqf=eqf: rhs(t, y, eqf),
-                {"jac_sparsity": jacobian_sparsity(eqf)} if sparse else {})
+        return (solver_class, f,
+                {"jac": GroupedDifferences(f, jacobian_sparsity(eqf), atol)} if sparse else {})
 
     y_start = np.concatenate([iced_equilibrium(system), np.zeros(k)])
     times, y, dense, status, message, stats, wall = integrate_phases(

@@ -21,6 +21,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 from scipy.sparse.linalg import spsolve
 from threadpoolctl import threadpool_limits
 
+from reference.grouped_differences import GroupedDifferences
 from reference.kernels import COMPILED_AVAILABLE, DEFAULT_KERNEL, KERNELS
 from reference.result import MethodError, Status, Trajectory
 from reference.sampling import sample_times
@@ -72,22 +73,26 @@ def check_method(method: str, jac: str = "analytic") -> tuple[type, bool]:
     return METHODS[method]
 
 
-def _solver(eq: SpanEquations, method: str, jac: str, kernel: str) -> tuple[type, dict]:
+def _solver(eq: SpanEquations, method: str, jac: str, kernel: str, f, atol: float
+            ) -> tuple[type, dict]:
     """The solver class and its Jacobian options: Radau with the analytic Jacobian solves its
     linear systems banded (:class:`reference.span_banded.BandedRadau`, the same steps); with
     the compiled right-hand side, its solves and Newton iteration are compiled too
-    (:class:`reference.span_radau.CompiledRadau`)."""
+    (:class:`reference.span_radau.CompiledRadau`).  Finite differences of ``f`` are scipy's
+    on the structural pattern (:class:`reference.grouped_differences.GroupedDifferences`, the
+    same Jacobians)."""
     if method == "Radau" and jac == "analytic":
         if kernel == "numpy":
             return BandedRadau, {"equations": eq}
         from reference.span_radau import CompiledRadau  # imports numba, as the kernel does
         return CompiledRadau, {"equations": eq}
-    return METHODS[method][0], _jacobian_option(eq, method, jac)
+    return METHODS[method][0], _jacobian_option(eq, method, jac, f, atol)
 
 
-def _jacobian_option(eq: SpanEquations, method: str, jac: str) -> dict:
+def _jacobian_option(eq: SpanEquations, method: str, jac: str, f, atol: float) -> dict:
     if jac == "fd":
-        return {} if method == "LSODA" else {"jac_sparsity": jacobian_sparsity(eq)}
+        return ({} if method == "LSODA"
+                else {"jac": GroupedDifferences(f, jacobian_sparsity(eq), atol)})
     if method == "LSODA":
         return {"jac": lambda t, y: jacobian(t, y, eq).toarray()}
     return {"jac": lambda t, y: jacobian(t, y, eq)}
@@ -134,8 +139,10 @@ def solve_span(system: SpanSystem, method: str = DEFAULT_METHOD, *, rtol: float 
 
     def phase(t0: float):
         eq = SpanEquations(system.at(t0))
-        cls, options = _solver(eq, method, jac, kernel) if implicit else (solver_class, {})
-        return cls, right_hand_side(eq), options
+        f = right_hand_side(eq)
+        cls, options = (_solver(eq, method, jac, kernel, f, atol) if implicit
+                        else (solver_class, {}))
+        return cls, f, options
 
     # At rest in the iced statics; the shedding is in the weights.
     times, y, dense, status, message, stats, wall = integrate_phases(
