@@ -48,10 +48,13 @@ class SpanFrameEquations:
     system : SpanFrameSystem
         With the node values of the phase it integrates (:meth:`SpanFrameSystem.at`).
     kernel : {"numpy", "compiled"}
-        The chains' forces of the integrators' path (:func:`accelerations`):
-        :func:`reference.span_ode.nodal_forces`, or the span's compiled right-hand side
-        (:func:`reference.span_kernel.chain_forces`, numba); the same forces to round-off.
-        The array forms (statics, histories) are numpy's either way.
+        The integrators' path (:func:`rhs`): the chains' forces from
+        :func:`reference.span_ode.nodal_forces` and the frames' terms on floats
+        (:func:`accelerations`), or all of it compiled
+        (:func:`reference.span_frame_kernel.span_frame_rhs`, numba: the chains' forces of the
+        span's compiled right-hand side, the same to round-off, and the frames' terms of the
+        float code, the same to the bit).  The array forms (statics, histories) are numpy's
+        either way.
     """
 
     system: SpanFrameSystem
@@ -84,11 +87,11 @@ class SpanFrameEquations:
         # on floats.
         setattr_(self, "node_buffers", (np.zeros(chains.n_dof), np.zeros(chains.n_dof)))
         setattr_(self, "stations", FrameStations(self))
+        compiled = None
         if self.kernel == "compiled":
-            from reference.span_kernel import chain_forces  # imports numba, as span runs do
-            setattr_(self, "chain_forces", chain_forces(eq))
-        else:
-            setattr_(self, "chain_forces", lambda q, v: nodal_forces(eq, q, v))
+            from reference.span_frame_kernel import span_frame_rhs  # imports numba, as span runs do
+            compiled = span_frame_rhs(self)
+        setattr_(self, "compiled_rhs", compiled)
 
     def split(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(kept coordinates (..., n_kept), frame coordinates (..., S, n+3)) of a minimal vector."""
@@ -131,19 +134,22 @@ def _frame_terms(eqf: SpanFrameEquations, q, u, on_clamps, moved):
 
 
 def accelerations(eqf: SpanFrameEquations, q: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """U' of one state (n_minimal,) [m/s^2, rad/s^2]: the integrators' path, the frames' terms
-    on floats (:mod:`reference.span_frame_scalar`, equal to the array form of
+    """U' of one state (n_minimal,) [m/s^2, rad/s^2]: the integrators' numpy path, the frames'
+    terms on floats (:mod:`reference.span_frame_scalar`, equal to the array form of
     :func:`_frame_terms` to round-off)."""
     q_full, v_full = eqf.node_buffers
     q_full[eqf.kept], v_full[eqf.kept] = q[:eqf.n_kept], u[:eqf.n_kept]
     eqf.stations.place(q.tolist(), u.tolist(), q_full, v_full)
-    force = eqf.chain_forces(q_full, v_full)
+    force = nodal_forces(eqf.chain_equations, q_full, v_full)
     return np.concatenate([force[eqf.kept] * eqf.inv_mass_kept,
                            eqf.stations.accelerations(force)])
 
 
 def rhs(t: float, y: np.ndarray, eqf: SpanFrameEquations) -> np.ndarray:
-    """dy/dt of the first-order state y = (Q, U) for scipy's integrators."""
+    """dy/dt of the first-order state y = (Q, U) for scipy's integrators, on the path of
+    ``eqf.kernel``."""
+    if eqf.compiled_rhs is not None:
+        return eqf.compiled_rhs(t, y)
     k = eqf.n_minimal
     return np.concatenate([y[k:], accelerations(eqf, y[:k], y[k:])])
 

@@ -1,4 +1,5 @@
-"""The span frames' terms of one state on plain Python floats (the integrators' path).
+"""The span frames' terms of one state on plain Python floats (the integrators' numpy path;
+:mod:`reference.span_frame_kernel` compiles the same operations, and is held to them bit for bit).
 
 The array form (:mod:`reference.span_frame_ode` on :mod:`reference.frame_ode`) is the definition;
 on a single state it is some 60 numpy calls on 2 x 2 blocks per right-hand side, 260 of its

@@ -7,7 +7,8 @@ per-operation overhead on small arrays (about 30 and a dozen operations of 2-3 �
 coordinates), not their arithmetic; scipy's Radau adds a dozen more per Newton iteration.
 Written as loops and compiled (:func:`span_rhs`, :func:`jacobian_entries`,
 :func:`banded_solve`, and :func:`_collocation` for :class:`reference.span_radau.CompiledRadau`;
-:func:`chain_forces` for the chains of the span with frames)
+:func:`_span_rhs` with unit masses gives the chains' forces of the span with frames,
+:mod:`reference.span_frame_kernel`)
 a right-hand side costs 7.6 µs instead of 81 µs, and a whole reference span run 0.38 of the
 numpy run's CPU (quad 30 mm, N = 20, 20 s; docs/performance.md). This module imports numba and
 is imported only by a span run made with it installed (the ``fast`` extra):
@@ -283,20 +284,6 @@ def span_rhs(eq: SpanEquations):
         return _span_rhs(np.ascontiguousarray(y), *arguments)
 
     return f
-
-
-def chain_forces(eq: SpanEquations):
-    """``(q, v) -> force on every free-node coordinate`` [N], as
-    :func:`reference.span_ode.nodal_forces` gives it, on :func:`_span_rhs` with unit masses
-    (its accelerations are then the forces, to the bit): the chains of the span with frames
-    (:mod:`reference.span_frame_ode`)."""
-    arguments = rhs_arguments(eq)[:-1] + (np.ones(eq.system.n_dof),)  # inv_mass is the last
-    dof = eq.system.n_dof
-
-    def forces(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return _span_rhs(np.concatenate((q, v)), *arguments)[dof:]
-
-    return forces
 
 
 def jacobian_entries(eq: SpanEquations):

@@ -28,7 +28,8 @@ from reference.scene import preset  # noqa: E402
 from reference.span_banded import SpanBands  # noqa: E402
 from reference.span_frame_solve import solve_span_frame  # noqa: E402
 from reference.span_frame_system import build_span_frame  # noqa: E402
-from reference.span_kernel import (_band_lu_solve, banded_solve, chain_forces,  # noqa: E402
+from reference.span_frame_kernel import chain_arguments  # noqa: E402
+from reference.span_kernel import (_band_lu_solve, _span_rhs, banded_solve,  # noqa: E402
                                    jacobian_entries, span_rhs)
 from reference.span_ode import SpanEquations, jacobian, nodal_forces, rhs  # noqa: E402
 from reference.span_ode import jacobian_entries as numpy_jacobian_entries  # noqa: E402
@@ -55,11 +56,12 @@ def test_compiled_forces_match_the_element_helpers(name, scale, members):
 @element_cases
 def test_compiled_chain_forces_are_the_nodal_forces(name, scale, members):
     # The span with frames takes its chains' forces from the compiled right-hand side with
-    # unit masses: the forces of nodal_forces, to the same round-off as the accelerations.
+    # unit masses (span_frame_kernel.chain_arguments): the forces of nodal_forces, to the
+    # same round-off as the accelerations.
     system, eq, y, tension = element_case(name, scale, members)
     dof = system.n_dof
     q, v = y[:dof], y[dof:]
-    got = chain_forces(eq)(q, v)
+    got = _span_rhs(y, *chain_arguments(eq))[dof:]
     assert got.shape == (dof,)
     assert np.all(np.abs(got - _forces_from_helpers(eq, q, v)) < 1e-12 * tension)
     assert np.all(np.abs(got - nodal_forces(eq, q, v)) < 1e-13 * tension)
