@@ -151,18 +151,19 @@ class BandedFactor:
         return np.concatenate([x, c * x - r])[bands.state_inverse]
 
 
-class _Identity:
-    """Radau's ``self.I``: ``(mu / h) * I - J`` becomes the pair (mu / h, J) for ``lu``."""
+class ShiftIdentity:
+    """Radau's ``self.I``: ``(mu / h) * I - J`` becomes the pair (J, mu / h) for its ``lu``,
+    which factorises from J's own blocks (no sparse sum is formed)."""
 
     def __rmul__(self, c):
-        return _Shifted(c)
+        return _Shift(c)
 
 
-class _Shifted:
+class _Shift:
     def __init__(self, c) -> None:
         self.c = c
 
-    def __sub__(self, jac: BandedJacobian):
+    def __sub__(self, jac):
         return jac, self.c
 
 
@@ -203,6 +204,6 @@ class BandedRadau(Radau):
 
         self.jac = jac
         self.J = bands.jacobian(self.y)
-        self.I = _Identity()
+        self.I = ShiftIdentity()
         self.lu = lu
         self.solve_lu = banded_solve or (lambda factor, b: factor.solve(b))

@@ -6,7 +6,8 @@ The ODE of :mod:`reference.span_frame_ode` runs through the span's phase loop
 finite-difference Jacobian on the structural pattern of :func:`reference.span_frame_ode.jacobian_sparsity`,
 computed on index arrays fixed per phase (:class:`reference.grouped_differences.GroupedDifferences`:
 scipy's Jacobian bit for bit, without its sparse bookkeeping); LSODA, which takes no pattern,
-its own dense one.
+its own dense one.  Radau solves its linear systems through the Schur complement of the
+coordinates' block, half the size (:class:`reference.schur_radau.SchurRadau`).
 
 Release (§15): the all-iced static equilibrium with the frames' weight is solved first
 (:func:`iced_equilibrium`, a damped Newton on central differences: the hinge law's kink at
@@ -31,6 +32,7 @@ import numpy as np
 from reference.frame_solve import damped_newton
 from reference.grouped_differences import GroupedDifferences
 from reference.result import StaticResult, StaticSolveError, Trajectory
+from reference.schur_radau import SchurRadau
 from reference.solve import finish_history
 from reference.span_frame_ode import (SpanFrameEquations, chain_state, clamp_forces,
                                       hinge_histories, jacobian_sparsity, rhs, static_residual)
@@ -122,9 +124,10 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
     def phase(t0: float):
         eqf = SpanFrameEquations(system.at(t0), kernel)
         f = lambda t, y, eqf=eqf: rhs(t, y, eqf)  # noqa: E731
-        sparse = implicit and method != "LSODA"      # LSODA takes no pattern
-        return (solver_class, f,
-                {"jac": GroupedDifferences(f, jacobian_sparsity(eqf), atol)} if sparse else {})
+        if not implicit or method == "LSODA":        # LSODA takes no pattern
+            return solver_class, f, {}
+        return ((SchurRadau if method == "Radau" else solver_class), f,
+                {"jac": GroupedDifferences(f, jacobian_sparsity(eqf), atol)})
 
     y_start = np.concatenate([iced_equilibrium(system), np.zeros(k)])
     times, y, dense, status, message, stats, wall = integrate_phases(
