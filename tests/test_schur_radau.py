@@ -27,9 +27,9 @@ def _system(bundle="quad", **changes):
     return build_span_frame(preset(bundle).with_({**FRAME, **changes}))
 
 
-def _problem(bundle="quad", **changes):
+def _problem(bundle="quad", kernel="numpy", **changes):
     system = _system(bundle, **changes)
-    eqf = SpanFrameEquations(system)
+    eqf = SpanFrameEquations(system, kernel)
     k = eqf.n_minimal
 
     def f(t, y):
@@ -79,8 +79,9 @@ def test_a_structure_that_is_not_second_order_is_refused():
 
 
 def test_a_run_agrees_with_scipys_radau_on_the_same_jacobians():
-    f, y0, pattern, k = _problem("quad")
-    grid = np.linspace(0.0, 0.5, 51)
+    pytest.importorskip("numba")          # the compiled right-hand side: a tenth of the CPU
+    f, y0, pattern, k = _problem("triple", kernel="compiled")
+    grid = np.linspace(0.0, 0.12, 13)                # the impact and the arms' first strikes
     runs = [step_loop(cls, "run", f, y0, grid, rtol=1e-7, atol=1e-6, max_step=np.inf,
                       timeout=None, n_dof=k, options={"jac": GroupedDifferences(f, pattern, 1e-6)})
             for cls in (Radau, SchurRadau)]
@@ -91,7 +92,7 @@ def test_a_run_agrees_with_scipys_radau_on_the_same_jacobians():
     # values (rtol 1e-7); the frames' velocities to 1e-3: an arm's rate jumps while it strikes
     # its stop, so the strike's instant, shifted by the tolerance, shows there.
     assert abs(stats["steps"] - stats_scipy["steps"]) <= 0.1 * stats_scipy["steps"]
-    n_kept = SpanFrameEquations(_system("quad")).n_kept
+    n_kept = SpanFrameEquations(_system("triple")).n_kept
     difference = np.max(np.abs(y_schur - y_scipy), axis=0)
     assert np.max(difference[:k]) < 1e-6 * np.max(np.abs(y_scipy[:, :k]))
     assert np.max(difference[k:k + n_kept]) < 1e-6 * np.max(np.abs(y_scipy[:, k:k + n_kept]))

@@ -77,11 +77,11 @@ def test_the_compiled_frames_are_the_float_code_to_the_bit(bundle):
 
 
 def test_a_run_on_it_is_the_run_on_the_float_code():
-    system = _system("quad")
+    system = _system("triple")
     eqf = SpanFrameEquations(system, "compiled")
     k = eqf.n_minimal
     y0 = np.concatenate([iced_equilibrium(system), np.zeros(k)])
-    grid = np.linspace(0.0, 0.3, 31)
+    grid = np.linspace(0.0, 0.15, 16)
     runs = [step_loop(Radau, "run", f, y0, grid, rtol=1e-7, atol=1e-6, max_step=np.inf,
                       timeout=None, n_dof=k, options={})
             for f in (lambda t, y: rhs(t, y, eqf),
