@@ -135,8 +135,11 @@ class GroupedDifferences:
         (:func:`_unfilled_peak`).
         """
         counts = np.diff(self.indptr)[columns]
-        entries = np.isin(self.column, columns)          # those columns' entries, in order
-        magnitude, rows = np.abs(data[entries]), self.rows[entries]
+        if len(columns) == self.n:                       # every column: num_jac's first pass
+            magnitude, rows = np.abs(data), self.rows
+        else:                                            # those columns' entries, in order
+            entries = np.isin(self.column, columns)
+            magnitude, rows = np.abs(data[entries]), self.rows[entries]
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
         peak_rows = np.zeros(len(columns), dtype=int)
         peaks = np.zeros(len(columns))
