@@ -3,10 +3,10 @@
 The ODE of :mod:`reference.span_frame_ode` runs through the span's phase loop
 (:func:`reference.span_solve.integrate_phases`), phase by phase between the release times of docs/model.md
 §16, like :func:`reference.span_solve.solve_span`.  The implicit methods take scipy's
-finite-difference Jacobian on the structural pattern of :func:`reference.span_frame_ode.jacobian_sparsity`,
-computed on index arrays fixed per phase (:class:`reference.grouped_differences.GroupedDifferences`:
-scipy's Jacobian bit for bit, without its sparse bookkeeping); LSODA, which takes no pattern,
-its own dense one.  Radau solves its linear systems through the Schur complement of the
+finite-difference Jacobian on the structural pattern of
+:func:`reference.span_frame_ode.jacobian_sparsity`, computed on index arrays fixed per phase
+(:class:`reference.grouped_differences.GroupedDifferences`: scipy's Jacobian bit for bit,
+without its sparse bookkeeping); LSODA, which takes no pattern, its own dense one.  Radau solves its linear systems through the Schur complement of the
 coordinates' block, half the size (:class:`reference.schur_radau.SchurRadau`).
 
 Release (§15): the all-iced static equilibrium with the frames' weight is solved first

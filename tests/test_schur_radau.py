@@ -52,7 +52,9 @@ def test_the_reduced_solve_is_the_full_systems(bundle):
     full[:k, k:] = np.eye(k)
     split = blocks.split(jac)
     for c in (3.6e3, 2.7e3 + 1.6e3j):              # Radau's shifts mu / h at h ~ 1e-3 s
-        b = rng.standard_normal(2 * k) + (0.0 if np.isrealobj(c) else 1j) * rng.standard_normal(2 * k)
+        b = rng.standard_normal(2 * k)
+        if not np.isrealobj(c):
+            b = b + 1j * rng.standard_normal(2 * k)
         got = split.factor(c).solve(b)
         expected = np.linalg.solve(c * np.eye(2 * k) - full, b)
         assert np.max(np.abs(got - expected)) < 1e-11 * np.max(np.abs(expected))
