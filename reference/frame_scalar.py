@@ -91,9 +91,11 @@ class FrameRhs:
                   else cable.transverse_load_and_slope_float(wx, *self.transverse[i])[0])
             fx = -px - d1 * vx - d2 * vx * abs(vx)
             fz = -load - d1 * vz - d2 * vz * abs(vz)
-            onx, onz, on_phi, on_arm, on_hinge, column, arm_diag = arm_share(
-                self, fx, fz, m, w2, (hx, hz, dhx, dhz, ex, ez, dex, dez, beta - phi, ub - uphi,
-                                      ub))
+            torque = hinge_torque_float(beta - phi, ub - uphi, self.k_hinge, self.k_stop,
+                                        self.block, self.c_hinge)
+            onx, onz, on_phi, on_arm, on_hinge, b0, b1, b2, arm_diag = arm_terms(
+                a, g, self.m_arm, self.j_arm, torque, fx, fz, m, w2, hx, hz, dhx, dhz, ex, ez,
+                dex, dez, ub)
             f0 += onx
             f1 += onz
             f2 += on_phi
@@ -101,46 +103,46 @@ class FrameRhs:
             a02 += on_hinge * dhx
             a12 += on_hinge * dhz
             a22 += on_hinge * (hx0 * hx0 + hz0 * hz0)
-            columns.append(column)
+            columns.append((b0, b1, b2))
             diag.append(arm_diag)
         return np.array(state[k:] + solve_arrow(self.total, a02, a12, a22, (f0, f1, f2),
                                                 columns, f_arm, diag))
 
 
-def arm_share(frame, fx: float, fz: float, m: float, w2: float, geometry: tuple) -> tuple:
+def arm_terms(a: float, g: float, m_arm: float, j_arm: float, torque: float, fx: float,
+              fz: float, m: float, w2: float, hx: float, hz: float, dhx: float, dhz: float,
+              ex: float, ez: float, dex: float, dez: float, ub: float) -> tuple:
     """One arm and the point pinned to it in the frame's Lagrange equations (docs/model.md
     §15.1, :mod:`reference.frame_ode`), on floats: the lumped frame's cable tie and every span
-    station's clamped chain node alike.
+    station's clamped chain node alike (:mod:`reference.span_frame_kernel` compiles this same
+    function with numba, so it takes floats only and calls nothing).
 
     Parameters
     ----------
-    frame
-        The hinge and arm constants: ``a``, ``g``, ``m_arm``, ``j_arm`` and the hinge law's
-        ``k_hinge``, ``k_stop``, ``block``, ``c_hinge`` (:class:`FrameRhs`,
-        :class:`reference.span_frame_scalar.FrameStations`).
+    a, g, m_arm, j_arm : float
+        Arm length [m], gravity [m/s^2], the arm's mass [kg] and inertia about its hinge's
+        axis through its centre [kg m^2].
+    torque : float
+        The hinge's torque on the arm [N m] (:func:`hinge_torque_float`).
     fx, fz : float
         Force on the pinned point besides its weight's share of the arm's [N].
     m : float
         Mass of the pinned point [kg].
     w2 : float
         phi'^2 [rad^2/s^2].
-    geometry : tuple
-        (h_x, h_z, dh_x, dh_z, e_x, e_z, de_x, de_z, psi, psi', beta'): the hinge offset R(phi)
-        h0 and its phi-derivative [m], the arm direction R(beta) e0 and its beta-derivative
-        [-], the hinge's rotation [rad] and rate [rad/s], the arm's rate [rad/s].
+    hx, hz, dhx, dhz, ex, ez, dex, dez, ub : float
+        The hinge offset R(phi) h0 and its phi-derivative [m], the arm direction R(beta) e0
+        and its beta-derivative [-], the arm's rate beta' [rad/s].
 
     Returns
     -------
-    tuple
-        (force on the frame in x and z [N], its moment about the frame's phi [N m], the
-        generalised force on the arm's beta [N m], the translating mass at the hinge [kg],
-        the arm's mass-matrix column against (x_C, z_C, phi), its diagonal entry [kg m^2]).
-        The frame's phi-phi entry is the caller's: it is |h0|^2 (on_hinge) in either form.
+    tuple of 9 floats
+        The force on the frame in x and z [N], its moment about the frame's phi [N m], the
+        generalised force on the arm's beta [N m], the translating mass at the hinge [kg], the
+        arm's mass-matrix column against (x_C, z_C, phi) (three entries) and its diagonal entry
+        [kg m^2]. The frame's phi-phi entry is the caller's: it is |h0|^2 (the mass at the
+        hinge) in either form.
     """
-    hx, hz, dhx, dhz, ex, ez, dex, dez, psi, rate, ub = geometry
-    a, g, m_arm = frame.a, frame.g, frame.m_arm
-    torque = hinge_torque_float(psi, rate, frame.k_hinge, frame.k_stop, frame.block,
-                                frame.c_hinge)
     b2 = ub * ub
     # Each point's force plus its d'Alembert share -m kappa (reference.frame_ode).
     apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
@@ -151,8 +153,8 @@ def arm_share(frame, fx: float, fz: float, m: float, w2: float, geometry: tuple)
     moment = m_arm * a / 2 + m * a
     return (onx, onz, dhx * onx + dhz * onz - torque,
             dex * ((a / 2) * apx + a * clx) + dez * ((a / 2) * apz + a * clz) + torque,
-            m_arm + m, (moment * dex, moment * dez, moment * (dhx * dex + dhz * dez)),
-            frame.j_arm + m_arm * a * a / 4 + m * a * a)
+            m_arm + m, moment * dex, moment * dez, moment * (dhx * dex + dhz * dez),
+            j_arm + m_arm * a * a / 4 + m * a * a)
 
 
 def hinge_torque_float(psi: float, rate: float, k_hinge: float, k_stop: float, block: float,
@@ -201,13 +203,19 @@ def solve_arrow(total: float, a02: float, a12: float, a22: float, frame_forces, 
         r0 -= b0 * fa / d
         r1 -= b1 * fa / d
         r2 -= b2_ * fa / d
-    # Cramer's rule on the symmetric 3 x 3.
+    ax, az, aphi = solve_symmetric3(s00, s01, s02, s11, s12, s22, r0, r1, r2)
+    return [ax, az, aphi] + [(fa - (b0 * ax + b1 * az + b2_ * aphi)) / d
+                             for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag)]
+
+
+def solve_symmetric3(s00: float, s01: float, s02: float, s11: float, s12: float, s22: float,
+                     r0: float, r1: float, r2: float) -> tuple:
+    """x of S x = r for a symmetric 3 x 3 S (its upper triangle given), by Cramer's rule, on
+    floats (:mod:`reference.span_frame_kernel` compiles this same function)."""
     c00 = s11 * s22 - s12 * s12
     c01 = s02 * s12 - s01 * s22
     c02 = s01 * s12 - s02 * s11
     det = s00 * c00 + s01 * c01 + s02 * c02
-    ax = (c00 * r0 + c01 * r1 + c02 * r2) / det
-    az = (c01 * r0 + (s00 * s22 - s02 * s02) * r1 + (s01 * s02 - s00 * s12) * r2) / det
-    aphi = (c02 * r0 + (s01 * s02 - s00 * s12) * r1 + (s00 * s11 - s01 * s01) * r2) / det
-    return [ax, az, aphi] + [(fa - (b0 * ax + b1 * az + b2_ * aphi)) / d
-                             for (b0, b1, b2_), fa, d in zip(columns, f_arm, diag)]
+    return ((c00 * r0 + c01 * r1 + c02 * r2) / det,
+            (c01 * r0 + (s00 * s22 - s02 * s02) * r1 + (s01 * s02 - s00 * s12) * r2) / det,
+            (c02 * r0 + (s01 * s02 - s00 * s12) * r1 + (s00 * s11 - s01 * s01) * r2) / det)

@@ -8,10 +8,14 @@ chains' forces take 9 µs compiled.  A run calls it some 130 000 times (quad 30 
 Newton iterations and the finite-difference Jacobians), so :func:`_span_frame_rhs` does all of
 it in one compiled call: the same clamp positions, the chains' forces from
 :func:`reference.span_kernel._span_rhs` with unit masses (its accelerations are then the
-forces), and the same frame terms, each written as the float code writes it, operation for
-operation.  numba does not reassociate or fuse floating-point operations (no ``fastmath``), so
-the result is the float path's bit for bit (``tests/test_span_frame_kernel.py``), and a run
-with it takes the same steps.
+forces), and the same frame terms.  Those terms are the float code's own functions compiled
+(:func:`reference.frame_scalar.hinge_torque_float`, :func:`~reference.frame_scalar.arm_terms`,
+:func:`~reference.frame_scalar.solve_symmetric3`); the loops around them (placing the clamps,
+summing each station's arms, the arm block of the arrow solve) are written here as the float
+code writes them, operation for operation, on arrays instead of lists.  numba does not
+reassociate or fuse floating-point operations (no ``fastmath``), so the result is the float
+path's bit for bit (``tests/test_span_frame_kernel.py``), and a run with it takes the same
+steps.
 
 Imported only when the span with frames runs with ``kernel="compiled"``
 (:class:`reference.span_frame_ode.SpanFrameEquations`), i.e. with numba installed.
@@ -24,6 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
+from reference.frame_scalar import arm_terms, hinge_torque_float, solve_symmetric3
 from reference.span_kernel import _span_rhs, rhs_arguments
 
 
@@ -38,14 +43,10 @@ def chain_arguments(eq) -> tuple:
     return rhs_arguments(eq)[:-1] + (np.ones(eq.system.n_dof),)   # inv_mass is the last
 
 
-@njit(cache=True, inline="always")
-def _hinge_torque(psi, rate, k_hinge, k_stop, block, c_hinge):
-    # reference.frame_scalar.hinge_torque_float
-    past = abs(psi) - block
-    torque = -k_hinge * psi - c_hinge * rate
-    if past > 0.0:
-        torque -= k_stop * past if psi > 0.0 else -k_stop * past
-    return torque
+# The frames' terms are the float code's own functions, compiled: one definition for both paths.
+_hinge_torque = njit(cache=True, inline="always")(hinge_torque_float)
+_arm_terms = njit(cache=True, inline="always")(arm_terms)
+_solve_symmetric3 = njit(cache=True, inline="always")(solve_symmetric3)
 
 
 @njit(cache=True)
@@ -118,7 +119,7 @@ def _span_frame_rhs(y, n_kept, kept, inv_mass_kept, slaved_x, slaved_z, node_mas
         out[j] = y[k + j]
     for j in range(n_kept):
         out[k + j] = force[kept[j]] * inv_mass_kept[j]
-    # FrameStations.accelerations, arm_share and solve_arrow of reference.frame_scalar.
+    # FrameStations.accelerations, with reference.frame_scalar's arm_terms and solve_arrow.
     columns = np.empty((n, 3))
     f_arm = np.empty(n)
     diag = np.empty(n)
@@ -137,26 +138,17 @@ def _span_frame_rhs(y, n_kept, kept, inv_mass_kept, slaved_x, slaved_z, node_mas
             hx, hz, dhx, dhz = row[0], row[1], row[2], row[3]
             ex, ez, dex, dez = row[4], row[5], row[6], row[7]
             torque = _hinge_torque(row[8], row[9], k_hinge, k_stop, block, c_hinge)
-            ub = row[10]
-            b2 = ub * ub
-            apx = m_arm * (w2 * hx + b2 * (a / 2) * ex)
-            apz = m_arm * (g + w2 * hz + b2 * (a / 2) * ez)
-            clx = fx + m * (w2 * hx + b2 * a * ex)
-            clz = fz + m * (w2 * hz + b2 * a * ez)
-            onx, onz = apx + clx, apz + clz
-            moment = m_arm * a / 2 + m * a
-            on_hinge = m_arm + m
+            onx, onz, on_phi, on_arm, on_hinge, b0, b1, b2_, arm_diag = _arm_terms(
+                a, g, m_arm, j_arm, torque, fx, fz, m, w2, hx, hz, dhx, dhz, ex, ez, dex, dez,
+                row[10])
+            f_arm[i], diag[i] = on_arm, arm_diag
             f0 += onx
             f1 += onz
-            f2 += dhx * onx + dhz * onz - torque
-            f_arm[i] = dex * ((a / 2) * apx + a * clx) + dez * ((a / 2) * apz + a * clz) + torque
+            f2 += on_phi
             a02 += on_hinge * dhx
             a12 += on_hinge * dhz
             a22 += on_hinge * (dhx * dhx + dhz * dhz)
-            columns[i, 0] = moment * dex
-            columns[i, 1] = moment * dez
-            columns[i, 2] = moment * (dhx * dex + dhz * dez)
-            diag[i] = j_arm + m_arm * a * a / 4 + m * a * a
+            columns[i, 0], columns[i, 1], columns[i, 2] = b0, b1, b2_
         s00, s01, s02, s11, s12, s22 = total, 0.0, a02, total, a12, a22
         r0, r1, r2 = f0, f1, f2
         for i in range(n):
@@ -170,13 +162,7 @@ def _span_frame_rhs(y, n_kept, kept, inv_mass_kept, slaved_x, slaved_z, node_mas
             r0 -= b0 * fa / d
             r1 -= b1 * fa / d
             r2 -= b2_ * fa / d
-        c00 = s11 * s22 - s12 * s12
-        c01 = s02 * s12 - s01 * s22
-        c02 = s01 * s12 - s02 * s11
-        det = s00 * c00 + s01 * c01 + s02 * c02
-        ax = (c00 * r0 + c01 * r1 + c02 * r2) / det
-        az = (c01 * r0 + (s00 * s22 - s02 * s02) * r1 + (s01 * s02 - s00 * s12) * r2) / det
-        aphi = (c02 * r0 + (s01 * s02 - s00 * s12) * r1 + (s00 * s11 - s01 * s01) * r2) / det
+        ax, az, aphi = _solve_symmetric3(s00, s01, s02, s11, s12, s22, r0, r1, r2)
         at = k + n_kept + s * width
         out[at], out[at + 1], out[at + 2] = ax, az, aphi
         for i in range(n):

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from reference.frame_scalar import arm_share, solve_arrow
+from reference.frame_scalar import arm_terms, hinge_torque_float, solve_arrow
 
 
 class FrameStations:
@@ -94,9 +94,12 @@ class FrameStations:
                 m = self.mass[s][i]
                 total += m
                 fx, fz = float(force[self.slaved_x[s][i]]), float(force[self.slaved_z[s][i]])
-                onx, onz, on_phi, on_arm, on_hinge, column, arm_diag = arm_share(
-                    self, fx, fz, m, w2, geometry)
-                dhx, dhz = geometry[2], geometry[3]
+                hx, hz, dhx, dhz, ex, ez, dex, dez, psi, rate, ub = geometry
+                torque = hinge_torque_float(psi, rate, self.k_hinge, self.k_stop, self.block,
+                                            self.c_hinge)
+                onx, onz, on_phi, on_arm, on_hinge, b0, b1, b2, arm_diag = arm_terms(
+                    self.a, g, m_arm, self.j_arm, torque, fx, fz, m, w2, hx, hz, dhx, dhz, ex,
+                    ez, dex, dez, ub)
                 f0 += onx
                 f1 += onz
                 f2 += on_phi
@@ -104,7 +107,7 @@ class FrameStations:
                 a02 += on_hinge * dhx
                 a12 += on_hinge * dhz
                 a22 += on_hinge * (dhx * dhx + dhz * dhz)
-                columns.append(column)
+                columns.append((b0, b1, b2))
                 diag.append(arm_diag)
             out.extend(solve_arrow(total, a02, a12, a22, (f0, f1, f2), columns, f_arm, diag))
         return out
