@@ -33,7 +33,7 @@ from scipy.integrate import Radau
 from scipy.linalg import lapack
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from reference.span_banded import ShiftIdentity
+from reference.span_banded import factor_from_blocks
 
 
 class SecondOrderBlocks:
@@ -159,13 +159,6 @@ class SchurRadau(Radau):
         def second_order_jac(t, y, _=None):
             return blocks.split(counted(t, y))
 
-        def lu(shifted):
-            self.nlu += 1
-            jac_blocks, c = shifted
-            return jac_blocks.factor(c)
-
         self.jac = second_order_jac
         self.J = blocks.split(self.J)
-        self.I = ShiftIdentity()
-        self.lu = lu
-        self.solve_lu = lambda factor, b: factor.solve(b)
+        factor_from_blocks(self)

@@ -151,7 +151,7 @@ class BandedFactor:
         return np.concatenate([x, c * x - r])[bands.state_inverse]
 
 
-class ShiftIdentity:
+class _ShiftIdentity:
     """Radau's ``self.I``: ``(mu / h) * I - J`` becomes the pair (J, mu / h) for its ``lu``,
     which factorises from J's own blocks (no sparse sum is formed)."""
 
@@ -165,6 +165,22 @@ class _Shift:
 
     def __sub__(self, jac):
         return jac, self.c
+
+
+def factor_from_blocks(solver: Radau, solve=None) -> None:
+    """Set a Radau solver's ``I``, ``lu`` and ``solve_lu`` so that its ``(mu / h) I - J`` is
+    factorised by J itself: ``J.factor(mu / h)``, solved by the factor's ``solve(b)`` (or by
+    ``solve(factor, b)``), each factorisation counted in ``nlu`` as scipy's ``lu`` counts it.
+    The Jacobian objects of :class:`BandedRadau` and :class:`reference.schur_radau.SchurRadau`
+    both work so."""
+    def lu(shifted):
+        solver.nlu += 1
+        jac, c = shifted
+        return jac.factor(c)
+
+    solver.I = _ShiftIdentity()
+    solver.lu = lu
+    solver.solve_lu = solve or (lambda factor, b: factor.solve(b))
 
 
 class BandedRadau(Radau):
@@ -197,13 +213,6 @@ class BandedRadau(Radau):
             self.njev += 1
             return bands.jacobian(y)
 
-        def lu(shifted):
-            self.nlu += 1
-            banded, c = shifted
-            return banded.factor(c)
-
         self.jac = jac
         self.J = bands.jacobian(self.y)
-        self.I = ShiftIdentity()
-        self.lu = lu
-        self.solve_lu = banded_solve or (lambda factor, b: factor.solve(b))
+        factor_from_blocks(self, banded_solve)
