@@ -30,10 +30,9 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 from scipy.integrate import Radau
-from scipy.linalg import lapack
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from reference.span_banded import factor_from_blocks
+from reference.span_banded import band_lu, band_position, factor_from_blocks
 
 
 class SecondOrderBlocks:
@@ -78,13 +77,11 @@ class SecondOrderBlocks:
         b_new_rows, b_new_cols = (self.inverse[b_rows], self.inverse[b_cols])
         offsets = np.concatenate([new_rows - new_cols, b_new_rows - b_new_cols, [0]])
         self.lower, self.upper = int(offsets.max()), int(-offsets.min())
-        # gbtrf's storage (Fortran order, flat index row + col * rows): entry (i, j) in row
-        # kl + ku + i - j, its first kl rows the LU's fill-in.
         self.band_rows = 2 * self.lower + self.upper + 1
-        band = self.lower + self.upper
-        self.a_position = band + new_rows - new_cols + new_cols * self.band_rows
-        self.b_position = band + b_new_rows - b_new_cols + b_new_cols * self.band_rows
-        self.diagonal_position = band + np.arange(k) * self.band_rows
+        diagonal = np.arange(k)
+        self.a_position = band_position(new_rows, new_cols, self.lower, self.upper)
+        self.b_position = band_position(b_new_rows, b_new_cols, self.lower, self.upper)
+        self.diagonal_position = band_position(diagonal, diagonal, self.lower, self.upper)
 
     def split(self, jac: sparse.csc_matrix) -> "SecondOrderJacobian":
         """A and B of a Jacobian of this structure."""
@@ -110,15 +107,10 @@ class SecondOrderJacobian:
     def factor(self, c) -> "SchurFactor":
         """Banded LU of c^2 I - c B - A for a real or complex shift c [1/s]."""
         blocks = self.blocks
-        real = np.isrealobj(c)
         band = -self.a_band - c * self.b_band
         band[blocks.diagonal_position] += c * c
         matrix = band.reshape((blocks.band_rows, blocks.k), order="F")
-        lu, pivots, info = (lapack.dgbtrf if real else lapack.zgbtrf)(
-            matrix, blocks.lower, blocks.upper, overwrite_ab=1)
-        if info > 0:  # as scipy's splu, the one factorisation Radau's lu would have done
-            raise RuntimeError("Factor is exactly singular")
-        return SchurFactor(self, c, lu, pivots, lapack.dgbtrs if real else lapack.zgbtrs)
+        return SchurFactor(self, c, *band_lu(matrix, blocks.lower, blocks.upper))
 
 
 class SchurFactor:

@@ -74,11 +74,9 @@ class SpanBands:
         offsets = np.concatenate([rows_q - cols_q, rows_v - cols_v, [0]])
         self.lower, self.upper = int(offsets.max()), int(-offsets.min())
         lower, upper = self.lower, self.upper
-        # LAPACK band storage (Fortran order, flat index row + col * rows): entry (i, j) in
-        # row kl + ku + i - j of gbtrf's array (its first kl rows hold the LU's fill-in).
         self.factor_rows = 2 * lower + upper + 1
-        self.stiffness_position = lower + upper + rows_q - cols_q + cols_q * self.factor_rows
-        self.damping_position = lower + upper + rows_v - cols_v + cols_v * self.factor_rows
+        self.stiffness_position = band_position(rows_q, cols_q, lower, upper)
+        self.damping_position = band_position(rows_v, cols_v, lower, upper)
         # B again as a sparse matrix, for B x (BLAS's banded product gbmv goes multi-threaded
         # at these sizes, and its idle threads then spin on a busy machine).
         self.damping_pattern = FixedPattern(rows_v, cols_v, (self.dof, self.dof), "csr")
@@ -128,11 +126,7 @@ class BandedJacobian:
         matrix = -self.stiffness if real else self.stiffness * (-1.0 + 0.0j)
         matrix -= c * self.damping
         matrix[lower + upper] += c * c
-        lu, pivots, info = (lapack.dgbtrf if real else lapack.zgbtrf)(matrix, lower, upper,
-                                                                      overwrite_ab=1)
-        if info > 0:  # as scipy's splu, the one factorisation Radau's lu would have done
-            raise RuntimeError("Factor is exactly singular")
-        return BandedFactor(self, c, lu, pivots, lapack.dgbtrs if real else lapack.zgbtrs)
+        return BandedFactor(self, c, *band_lu(matrix, lower, upper))
 
 
 class BandedFactor:
@@ -149,6 +143,35 @@ class BandedFactor:
         x, _ = self.gbtrs(self.lu, bands.lower, bands.upper,
                           s + c * r - self.jac.damping_matrix @ r, self.pivots)
         return np.concatenate([x, c * x - r])[bands.state_inverse]
+
+
+def band_position(rows: np.ndarray, cols: np.ndarray, lower: int, upper: int) -> np.ndarray:
+    """Flat index of entries (rows, cols) in LAPACK's band storage for ``?gbtrf`` (Fortran
+    order, 2 kl + ku + 1 rows: entry (i, j) in row kl + ku + i - j, the first kl rows the LU's
+    fill-in), kl = ``lower`` and ku = ``upper`` diagonals."""
+    return lower + upper + rows - cols + cols * (2 * lower + upper + 1)
+
+
+def band_lu(matrix: np.ndarray, lower: int, upper: int) -> tuple:
+    """``?gbtrf`` of a real or complex matrix in :func:`band_position`'s storage (overwritten).
+
+    Returns
+    -------
+    tuple
+        (LU, pivots, the matching ``?gbtrs``).
+
+    Raises
+    ------
+    RuntimeError
+        If it is exactly singular, as scipy's splu: the one factorisation Radau's own ``lu``
+        would have done.
+    """
+    real = np.isrealobj(matrix)
+    lu, pivots, info = (lapack.dgbtrf if real else lapack.zgbtrf)(matrix, lower, upper,
+                                                                  overwrite_ab=1)
+    if info > 0:
+        raise RuntimeError("Factor is exactly singular")
+    return lu, pivots, lapack.dgbtrs if real else lapack.zgbtrs
 
 
 class _ShiftIdentity:
