@@ -74,7 +74,7 @@ class GroupedDifferences:
                 h[i] = (y[i] + factor[i] * y_scale[i]) - y[i]
         f_new = self._perturbed(t, y, h, self.groups, self.n_groups)
         data = f_new[self.rows, self.entry_group] - f[self.rows]
-        max_ind, max_diff = self._column_peaks(data, np.arange(self.n))
+        max_ind, max_diff = self._column_peaks(data, np.arange(self.n), None)
         scale = np.maximum(np.abs(f[max_ind]), np.abs(f_new[max_ind, self.groups]))
         # Columns whose difference is lost in f's round-off: tried once with a 10x larger step,
         # kept where that is better (num_jac's second pass).
@@ -94,7 +94,7 @@ class GroupedDifferences:
             retry_group = group_map[self.entry_group[retry]]
             data_new = np.empty_like(data)
             data_new[retry] = f_retry[self.rows[retry], retry_group] - f[self.rows[retry]]
-            ind_new, diff_new = self._column_peaks(data_new, too_small)
+            ind_new, diff_new = self._column_peaks(data_new, too_small, retry)
             scale_new = np.maximum(np.abs(f[ind_new]),
                                    np.abs(f_retry[ind_new, group_map[self.groups[too_small]]]))
             update = max_diff[too_small] * scale_new < diff_new * scale[too_small]
@@ -125,20 +125,20 @@ class GroupedDifferences:
             f_new[:, i] = self.fun(t, state)
         return f_new
 
-    def _column_peaks(self, data: np.ndarray, columns: np.ndarray
+    def _column_peaks(self, data: np.ndarray, columns: np.ndarray, entries
                       ) -> tuple[np.ndarray, np.ndarray]:
         """Row of the largest |entry| of each of ``columns`` (ascending) and that |entry|:
-        num_jac's ``abs(diff).argmax(axis=0)`` and ``abs(diff[max_ind, r])``.
+        num_jac's ``abs(diff).argmax(axis=0)`` and ``abs(diff[max_ind, r])``.  ``entries``
+        marks those columns' entries (``None``: every column, num_jac's first pass).
 
         The first such row, as a CSC argmax over sorted rows gives it; a column without a
         positive entry (empty, all zero or NaN: rare) takes scipy's own rule for it
         (:func:`_unfilled_peak`).
         """
         counts = np.diff(self.indptr)[columns]
-        if len(columns) == self.n:                       # every column: num_jac's first pass
+        if entries is None:
             magnitude, rows = np.abs(data), self.rows
         else:                                            # those columns' entries, in order
-            entries = np.isin(self.column, columns)
             magnitude, rows = np.abs(data[entries]), self.rows[entries]
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
         peak_rows = np.zeros(len(columns), dtype=int)
