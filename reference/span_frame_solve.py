@@ -6,8 +6,9 @@ The ODE of :mod:`reference.span_frame_ode` runs through the span's phase loop
 finite-difference Jacobian on the structural pattern of
 :func:`reference.span_frame_ode.jacobian_sparsity`, computed on index arrays fixed per phase
 (:class:`reference.grouped_differences.GroupedDifferences`: scipy's Jacobian bit for bit,
-without its sparse bookkeeping); LSODA, which takes no pattern, its own dense one.  Radau solves its linear systems through the Schur complement of the
-coordinates' block, half the size (:class:`reference.schur_radau.SchurRadau`).
+without its sparse bookkeeping); LSODA, which takes no pattern, its own dense one.  Radau
+solves its linear systems through the Schur complement of the coordinates' block, half the
+size (:class:`reference.schur_radau.SchurRadau`).
 
 Release (§15): the all-iced static equilibrium with the frames' weight is solved first
 (:func:`iced_equilibrium`, a damped Newton on central differences: the hinge law's kink at
@@ -108,8 +109,9 @@ def solve_span_frame(system: SpanFrameSystem, method: str = DEFAULT_METHOD, *,
     max_step : float
         Largest step [s].
     kernel : {"compiled", "numpy"}
-        The chains' forces in the right-hand side (:class:`SpanFrameEquations`); default
-        :data:`reference.kernels.DEFAULT_KERNEL`, as the span's.
+        The right-hand side: compiled whole, or numpy's chain forces with the frames on floats
+        (:class:`SpanFrameEquations`); default :data:`reference.kernels.DEFAULT_KERNEL`, as the
+        span's.
 
     Returns
     -------
